@@ -3,9 +3,11 @@
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from _cases import case, moving_forces_on_sleepers, short_case1
@@ -115,11 +117,37 @@ def test_skyline_solve_equals_the_banded_solve(make):
     banded = newmark.BandedCholesky.of(A)
     skyline = numba_backend.SkylineCholesky.from_banded(banded)
     b = np.random.default_rng(0).standard_normal((3, tr.ndof))
+    unpadded = replace(skyline, short=np.zeros(tr.ndof, dtype=bool))
     for rhs in (*b, np.eye(tr.ndof)[tr.ndof // 2]):
         x = skyline.solve(rhs)
         np.testing.assert_allclose(x, banded.solve(rhs), rtol=0, atol=1e-12 * np.abs(x).max())
         np.testing.assert_allclose(A @ x, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())
+        np.testing.assert_array_equal(x, unpadded.solve(rhs))
     assert len(skyline.values) < 0.5 * banded.factor.size
+    assert skyline.short.mean() > 0.8  # most rows reach back one rail node: the padded sweep is the common one
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), reach=st.integers(0, 12))
+def test_short_rows_padded_to_a_fixed_width_give_the_envelope_solve_bit_for_bit(seed, n, reach):
+    """A factor whose rows reach back 0 to ``reach`` columns, at random (some shorter than PADDED, some longer, the
+    first rows too short to pad): the sweeps with the short rows at their padded width solve K x = b as the sweeps
+    over each row's envelope, to the last bit, and the padding holds L's entries where they are and zeros in front."""
+    rng = np.random.default_rng(seed)
+    K = np.eye(n) * (reach + 2.0)
+    for i in range(n):
+        lo = max(0, i - int(rng.integers(0, reach + 1)))
+        K[i, lo:i] = K[lo:i, i] = rng.uniform(-1.0, 1.0, i - lo) / (reach + 1)
+    banded = newmark.BandedCholesky.of(sp.csc_matrix(K))
+    skyline = numba_backend.SkylineCholesky.from_banded(banded)
+    ab, width = banded.factor, numba_backend.PADDED  # LAPACK's lower band: ab[i - j, j] = L[i, j]
+    for i in np.flatnonzero(skyline.short):
+        j = np.arange(i - width, i)
+        np.testing.assert_array_equal(skyline.padded[i], np.where(j >= skyline.first[i], ab[np.minimum(i - j, ab.shape[0] - 1), j], 0.0))
+    b = rng.standard_normal(n)
+    x = skyline.solve(b)
+    np.testing.assert_array_equal(x, replace(skyline, short=np.zeros(n, dtype=bool)).solve(b))
+    np.testing.assert_allclose(K @ x, b, rtol=0, atol=1e-10 * max(1.0, np.abs(b).max()))
 
 
 def test_influence_columns_on_their_windows_are_the_whole_columns():
@@ -132,7 +160,7 @@ def test_influence_columns_on_their_windows_are_the_whole_columns():
     reach = int(np.max(np.arange(n) - skyline.first))
     g, window = np.zeros(n), np.zeros(2, dtype=np.int64)
     for dof in (d, d + 1, d):  # reusing the arrays, as the cache does
-        kernels._column(*skyline.arrays, reach, dof, g, window)
+        kernels._column(*skyline.arrays[:4], reach, dof, g, window)
         np.testing.assert_allclose(g, skyline.solve(np.eye(1, n, dof)[0]), rtol=0, atol=1e-25 * np.abs(g).max())
         assert 0 < window[0] < dof < window[1] < n
         assert not np.any(g[: window[0]]) and not np.any(g[window[1]:])
@@ -185,6 +213,42 @@ def test_the_block_between_the_wheels_updated_where_they_moved_is_the_whole_gath
         kernels._gather(block, columns, windows, slot, flat, before)
         np.testing.assert_array_equal(block, whole[slot][:, flat].T)
         np.testing.assert_array_equal(before, flat)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), wheels=st.integers(1, 12))
+def test_the_wheels_rows_skip_only_pairs_whose_columns_do_not_reach_each_other(seed, wheels):
+    """_wheel_system sums the track's share of wheel j's row over the wheels k whose columns' windows reach j's DOFs
+    (_reach): a train's wheels spread along a track where each column is short, so most pairs are skipped, and the
+    system is the one summed over every pair, bit for bit (the skipped blocks are zeros, as _gather gives them)."""
+    rng = np.random.default_rng(seed)
+    n, nq = 400, 4 * wheels
+    dofs = rng.integers(0, n - 4, wheels)[:, None] + np.array([0, 1, 2, 3])
+    flat, slot = dofs.ravel(), np.arange(nq)
+    columns, windows = np.zeros((nq, 40)), np.zeros((nq, 2), dtype=np.int64)
+    for q, d in enumerate(flat):
+        lo, hi = max(0, d - 10 - d % 9), min(n, d + 10 + d % 7)
+        columns[q, :hi - lo], windows[q] = rng.normal(size=hi - lo), (lo, hi)
+    block = np.empty((nq, nq))
+    kernels._gather(block, columns, windows, slot, flat, np.full(nq, -1, dtype=np.int64))
+    reach, everywhere = np.empty((wheels, 4), dtype=np.int64), np.empty((wheels, 4), dtype=np.int64)
+    kernels._reach(windows, slot, dofs, reach)
+    everywhere[:] = reach
+    everywhere[:, 2], everywhere[:, 3] = 0, n
+    c = numba_backend.Coefficients.of(newmark.Scheme.named("average-acceleration", 6e-5))
+    N, dN, Hw = rng.normal(size=(wheels, 4)), rng.normal(size=(wheels, 4)), rng.normal(size=(wheels, wheels))
+    eta, eta_rate, u0, y_v = rng.normal(size=wheels), rng.normal(size=wheels), rng.normal(size=nq), rng.normal(size=wheels)
+    track_state, vehicle_state = [rng.normal(size=n) for _ in range(3)], [rng.normal(size=wheels) for _ in range(3)]
+    systems = []
+    for r in (reach, everywhere):
+        d0, v0, Dd, Dv = np.empty(wheels), np.empty(wheels), np.empty((wheels, wheels)), np.empty((wheels, wheels))
+        kernels._wheel_system(c, 25.0, dofs, N, dN, eta, eta_rate, u0, block, r, Hw, np.arange(wheels), y_v, *track_state, *vehicle_state,
+                              d0, v0, Dd, Dv)
+        systems.append((d0, v0, Dd, Dv))
+    for got, whole in zip(*systems):
+        np.testing.assert_array_equal(got, whole)
+    apart = (reach[:, None, 1] < reach[None, :, 2]) | (reach[:, None, 0] >= reach[None, :, 3])
+    assert np.all(block.reshape(wheels, 4, wheels, 4).transpose(0, 2, 1, 3)[apart] == 0.0)
 
 
 def test_contact_newton_that_does_not_converge_stops_with_the_step():

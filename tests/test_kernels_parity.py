@@ -98,12 +98,31 @@ def test_track_history_kernel_is_the_history_load(consistent, scheme, seed):
 @settings(settings.get_profile("parity"))
 @given(scheme=st.sampled_from(SCHEMES), seed=st.integers(0, 2**32 - 1))
 def test_vehicle_history_kernel_is_the_history_load(scheme, seed):
-    """_dense_history is history_load on the half car's dense matrices."""
+    """_dense_history is history_load on the half car's dense matrices, and on a train's block-diagonal ones (each row
+    over its span of non-zero columns) the same to the bit as over whole rows."""
     ve = vehicle.build(case(short_case1()))
     rng = np.random.default_rng(seed)
     u, v, a = rng.standard_normal((3, ve.ndof)) * [[1e-3], [1e-2], [10.0]]
     expected = newmark.history_load(scheme, ve.gravity, ve.M, ve.C, u, v, a)
-    _near(kernels._dense_history(numba_backend.Coefficients.of(scheme), ve.M, ve.C, ve.gravity, u, v, a), expected)
+    c = numba_backend.Coefficients.of(scheme)
+    _near(kernels._dense_history(c, ve.M, ve.C, ve.gravity, u, v, a, numba_backend.row_spans(ve.M, ve.C)), expected)
+    train = vehicle.build(case(short_case1()).replace({"train.count": 3}))
+    u, v, a = rng.standard_normal((3, train.ndof)) * [[1e-3], [1e-2], [10.0]]
+    spans, whole = numba_backend.row_spans(train.M, train.C), np.tile([0, train.ndof], (train.ndof, 1))
+    assert np.all(spans[:, 1] - spans[:, 0] <= ve.ndof)
+    np.testing.assert_array_equal(kernels._dense_history(c, train.M, train.C, train.gravity, u, v, a, spans),
+                                  kernels._dense_history(c, train.M, train.C, train.gravity, u, v, a, whole))
+    np.testing.assert_array_equal(kernels._matvec(train.C, u, spans), kernels._matvec(train.C, u, whole))
+
+
+def test_row_spans_cover_every_non_zero_entry():
+    """Each row's span runs from its first to its last non-zero column in any of the matrices; an empty row's is empty,
+    and a vehicle without DOFs has no rows."""
+    A = np.array([[0.0, 2.0, 0.0, 3.0], [0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    B = np.zeros((4, 4))
+    B[3, 2] = -1.0
+    np.testing.assert_array_equal(numba_backend.row_spans(A, B), [[1, 4], [0, 0], [0, 1], [2, 3]])
+    assert numba_backend.row_spans(np.zeros((0, 0))).shape == (0, 2)  # prescribed forces: no vehicle DOFs
 
 
 @settings(settings.get_profile("parity"))
@@ -203,8 +222,9 @@ def test_newton_system_kernels_are_the_fast_solvers(hanging, step, seed):
     kernels._influence(model.factor, flat, step, cache, slot)
     kernels._gather(block, cache.columns, cache.windows, slot, flat, np.full(4 * nw, -1, dtype=np.int64))
     kernels._project(u0, cache.columns, cache.windows, slot, r_s)
-    ve = model.vehicle
-    kernels._wheel_system(model.coef, model.contacts.speed, dofs, N, dN, steps.eta[0], steps.eta_rate[0], u0, block, ve.Hw, ve.wheel_dof,
+    ve, reach = model.vehicle, np.empty((nw, 4), dtype=np.int64)
+    kernels._reach(cache.windows, slot, dofs, reach)
+    kernels._wheel_system(model.coef, model.contacts.speed, dofs, N, dN, steps.eta[0], steps.eta_rate[0], u0, block, reach, ve.Hw, ve.wheel_dof,
                           ve.K_inv @ r_v, st_.us, st_.vs, st_.as_, st_.uv, st_.vv, st_.av, d0, v0, Dd, Dv)
     kernels._support_rows(model.coef, model.contacts.speed, model.supports, st_.us, st_.vs, st_.as_, r_s, dofs, N, dN, nw, d0, v0, Dd, Dv)
     for got, ref in zip((d0, v0, Dd, Dv), expected):

@@ -90,24 +90,38 @@ def _backward_row(first, start, values, dinv, y, i):
 
 
 @numba.njit(cache=True)
-def _forward(first, start, values, dinv, b):
-    """Solve L y = b in place."""
+def _forward(first, start, values, dinv, short, padded, b):
+    """Solve L y = b in place, the short rows at their padded width (numba_backend.SkylineCholesky)."""
+    width = padded.shape[1]
     for i in range(b.shape[0]):
-        _forward_row(first, start, values, dinv, b, i, b[i], 0)
+        if short[i]:
+            s = b[i]
+            for k in range(width):
+                s -= padded[i, k] * b[i - width + k]
+            b[i] = s * dinv[i]
+        else:
+            _forward_row(first, start, values, dinv, b, i, b[i], 0)
 
 
 @numba.njit(cache=True)
-def _backward(first, start, values, dinv, y):
-    """Solve L^T x = y in place."""
+def _backward(first, start, values, dinv, short, padded, y):
+    """Solve L^T x = y in place, the short rows at their padded width."""
+    width = padded.shape[1]
     for i in range(y.shape[0] - 1, -1, -1):
-        _backward_row(first, start, values, dinv, y, i)
+        if short[i]:
+            x = y[i] * dinv[i]
+            y[i] = x
+            for k in range(width):
+                y[i - width + k] -= padded[i, k] * x
+        else:
+            _backward_row(first, start, values, dinv, y, i)
 
 
 @numba.njit(cache=True)
 def solve(f, b):
     """Solve L L^T x = b in place (f: the Skyline arrays)."""
-    _forward(f.first, f.start, f.values, f.inverse_diagonal, b)
-    _backward(f.first, f.start, f.values, f.inverse_diagonal, b)
+    _forward(f.first, f.start, f.values, f.inverse_diagonal, f.short, f.padded, b)
+    _backward(f.first, f.start, f.values, f.inverse_diagonal, f.short, f.padded, b)
 
 
 @numba.njit(cache=True)
@@ -204,25 +218,27 @@ def _history(c, track, u, v, a, mpart, cpart, out):
 
 
 @numba.njit(cache=True)
-def _matvec(A, x):
-    """A x for the vehicle's small dense matrices (a loop: BLAS would wake its threads for 10 x 10)."""
+def _matvec(A, x, span):
+    """A x for the vehicle's small dense matrices, row i over its columns span[i, 0]:span[i, 1] (a loop: BLAS would
+    wake its threads for 10 x 10)."""
     out = np.zeros(A.shape[0])
     for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
+        for j in range(span[i, 0], span[i, 1]):
             out[i] += A[i, j] * x[j]
     return out
 
 
 @numba.njit(cache=True)
-def _dense_history(c, M, C, gravity, u, v, a):
-    """The vehicle's history load q + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a), dense matrices."""
+def _dense_history(c, M, C, gravity, u, v, a, span):
+    """The vehicle's history load q + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a), dense matrices, row i over its
+    columns span[i, 0]:span[i, 1]."""
     n = u.shape[0]
     mpart = c.a0 * u + c.a2 * v + c.a3 * a
     cpart = c.a1 * u + c.a4 * v + c.a5 * a
     out = np.empty(n)
     for i in range(n):
         m, d = 0.0, 0.0
-        for j in range(n):
+        for j in range(span[i, 0], span[i, 1]):
             m += M[i, j] * mpart[j]
             d += C[i, j] * cpart[j]
         out[i] = gravity[i] + (m + d)
@@ -438,12 +454,17 @@ def _observe(observation, state, out):
 
 
 @numba.njit(cache=True)
-def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, Hw, wheel_dof, y_v, us, vs, as_, uv, vv, av, d0, v0, Dd, Dv):
+def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, reach, Hw, wheel_dof, y_v, us, vs, as_, uv, vv, av, d0, v0, Dd, Dv):
     """FastSolver._wheel_system from the gathered parts: d0, v0 (w,) and Dd, Dv (w, w) of the wheels' Newton system.
 
-    u0: K_eff^-1 r_s at the DOFs under the wheels; block_inverse: K_eff^-1 between them; y_v: the
-    vehicle's K_eff^-1 r_v. Plain arrays, not tuples: the loops below are the hot part of a step
-    with many wheels, and numba reloads a tuple's array fields inside loops that store.
+    u0: K_eff^-1 r_s at the DOFs under the wheels; block_inverse: K_eff^-1 between them; reach: the
+    wheels' DOFs and their columns' rows (:func:`_reach`); y_v: the vehicle's K_eff^-1 r_v. Plain
+    arrays, not tuples: the loops below are the hot part of a step with many wheels, and numba
+    reloads a tuple's array fields inside loops that store.
+    The track's share of wheel j's row is summed only over the wheels k whose columns reach j's
+    DOFs: for the others block_inverse holds zeros (its entries are 0 outside a column's window,
+    :func:`_entry`), which would add exact zeros, so the skipped pairs change no bit, and the cost
+    of a long train grows with its wheels instead of their square.
     """
     nw = N.shape[0]
     for j in range(nw):
@@ -455,11 +476,12 @@ def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, Hw, w
             ncs += N[j, a] * _velocity_offset(c, us[d], vs[d], as_[d])
         for k in range(nw):
             gr, gs = 0.0, 0.0
-            for a in range(4):
-                for e in range(4):
-                    G = block_inverse[4 * j + a, 4 * k + e]
-                    gr += N[j, a] * G * N[k, e]
-                    gs += dN[j, a] * G * N[k, e]
+            if reach[j, 1] >= reach[k, 2] and reach[j, 0] < reach[k, 3]:
+                for a in range(4):
+                    for e in range(4):
+                        G = block_inverse[4 * j + a, 4 * k + e]
+                        gr += N[j, a] * G * N[k, e]
+                        gs += dN[j, a] * G * N[k, e]
             Dd[j, k] = -(Hw[j, k] + gr)
             Dv[j, k] = c.a1 * Dd[j, k] - speed * gs
         w = wheel_dof[j]
@@ -467,6 +489,18 @@ def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, Hw, w
         cw = _velocity_offset(c, uv[w], vv[w], av[w])
         d0[j] = zw0 - zr0 - eta[j]
         v0[j] = c.a1 * zw0 + cw - c.a1 * zr0 - ncs - speed * sr0 - eta_rate[j]
+
+
+@numba.njit(cache=True)
+def _reach(windows, slot, dofs, reach):
+    """reach[k] = (lowest, highest) DOF under wheel k, then [lo, hi) spanning the windows of its columns (slot[4k:4k+4])."""
+    for k in range(dofs.shape[0]):
+        reach[k, 0], reach[k, 1] = dofs[k, 0], dofs[k, 0]
+        reach[k, 2], reach[k, 3] = windows[slot[4 * k], 0], windows[slot[4 * k], 1]
+        for a in range(1, 4):
+            s = slot[4 * k + a]
+            reach[k, 0], reach[k, 1] = min(reach[k, 0], dofs[k, a]), max(reach[k, 1], dofs[k, a])
+            reach[k, 2], reach[k, 3] = min(reach[k, 2], windows[s, 0]), max(reach[k, 3], windows[s, 1])
 
 
 @numba.njit(cache=True)
@@ -558,7 +592,7 @@ def _finish_step(model, state, r_s, r_v):
     if state.uv.shape[0]:
         for j in range(R.shape[0]):
             r_v[ve.wheel_dof[j]] -= R[j]
-        _advance(c, _matvec(ve.K_inv, r_v), state.uv, state.vv, state.av)
+        _advance(c, _matvec(ve.K_inv, r_v, ve.span), state.uv, state.vv, state.av)
     _advance(c, r_s, state.us, state.vs, state.as_)
     finite = True
     for j in range(R.shape[0]):
@@ -593,6 +627,7 @@ def run_block(first_step, model, state, cache, kin, every, buffer, iterations):
     mpart, cpart, r_s = np.empty(n), np.empty(n), np.empty(n)
     slot, flat_before = np.empty(nq, dtype=np.int64), np.full(nq, -1, dtype=np.int64)
     block_inverse, u0 = np.empty((nq, nq)), np.empty(nq)  # K_eff^-1 between the DOFs under the wheels, K_eff^-1 r there
+    reach = np.empty((R.shape[0], 4), dtype=np.int64)
     Dd, Dv = np.empty((m + nc, m + nc)), np.empty((m + nc, m + nc))
     d0, v0, P = np.empty(m + nc), np.empty(m + nc), np.empty(m + nc)
     solves, row = 0, 0
@@ -600,7 +635,7 @@ def run_block(first_step, model, state, cache, kin, every, buffer, iterations):
         step = first_step + b + 1
         dofs, N, dN = kin.dofs[b], kin.N[b], kin.dN[b]
         _history(c, model.track, state.us, state.vs, state.as_, mpart, cpart, r_s)
-        r_v = _dense_history(c, ve.M, ve.C, ve.gravity, state.uv, state.vv, state.av)
+        r_v = _dense_history(c, ve.M, ve.C, ve.gravity, state.uv, state.vv, state.av, ve.span)
         if law.prescribed:
             R[:] = ve.static_load
             _load_rail(r_s, dofs, N, R)
@@ -611,9 +646,10 @@ def run_block(first_step, model, state, cache, kin, every, buffer, iterations):
             if not stored:  # nothing of the step is done yet: it is done again on the widened cache
                 return WIDER, step, solves, row, 0.0
             _gather(block_inverse, cache.columns, cache.windows, slot, flat, flat_before)
+            _reach(cache.windows, slot, dofs, reach)
             _project(u0, cache.columns, cache.windows, slot, r_s)
-            _wheel_system(c, law.speed, dofs, N, dN, kin.eta[b], kin.eta_rate[b], u0, block_inverse, ve.Hw, ve.wheel_dof,
-                          _matvec(ve.K_inv, r_v), state.us, state.vs, state.as_, state.uv, state.vv, state.av, d0, v0, Dd, Dv)
+            _wheel_system(c, law.speed, dofs, N, dN, kin.eta[b], kin.eta_rate[b], u0, block_inverse, reach, ve.Hw, ve.wheel_dof,
+                          _matvec(ve.K_inv, r_v, ve.span), state.us, state.vs, state.as_, state.uv, state.vv, state.av, d0, v0, Dd, Dv)
         # prescribed forces load the track before its supports are solved (PaperSolver._track_response)
         _support_rows(c, law.speed, model.supports, state.us, state.vs, state.as_, r_s, dofs, N, dN, m, d0, v0, Dd, Dv)
         iterations[b] = 0

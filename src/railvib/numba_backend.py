@@ -59,6 +59,10 @@ PROBED = 32
 """Rail DOFs at the middle of the track whose columns are solved to size the cache's slots (:meth:`NumbaFastSolver._widest`)."""
 
 
+PADDED = 4
+"""Rows of the factor reaching back at most this many columns are also stored padded to this width (:class:`SkylineCholesky`)."""
+
+
 class Skyline(NamedTuple):
     """The arrays of a :class:`SkylineCholesky`, as the kernels take them."""
 
@@ -66,23 +70,36 @@ class Skyline(NamedTuple):
     start: np.ndarray
     values: np.ndarray
     inverse_diagonal: np.ndarray
+    short: np.ndarray
+    padded: np.ndarray
 
 
 @dataclass(frozen=True)
 class SkylineCholesky:
-    """Cholesky factor ``K = L L^T`` in row-envelope (skyline) storage.
+    """Cholesky factor ``K = L L^T`` in row-envelope (skyline) storage, its short rows also at a fixed width.
+
+    The short rows (87 % on Table 1: most rows reach back one rail node, 2 or 3 columns) are
+    swept at one fixed width, with zeros in front: a loop whose length never changes is
+    predicted, one whose length changes from row to row mispredicts its branch at almost
+    every row, and that, not the arithmetic, was most of a sweep (0.41-0.50 of the time per
+    solve with the short rows padded, on Table 1 and on an 8-car window). The zeros add exact
+    zeros, so the solution is the same to the bit.
 
     Attributes:
         first: (n,) column of the first stored entry of each row of L.
         start: (n + 1,) offset of each row's entries in ``values``.
         values: L[i, first[i]:i] for every row i, one row after the other.
         inverse_diagonal: (n,) 1 / L[i, i].
+        short: (n,) whether row i is also in ``padded``: i - first[i] <= PADDED <= i.
+        padded: (n, PADDED) L[i, i - PADDED:i] of the short rows (zeros before first[i]), zeros elsewhere.
     """
 
     first: np.ndarray
     start: np.ndarray
     values: np.ndarray
     inverse_diagonal: np.ndarray
+    short: np.ndarray
+    padded: np.ndarray
 
     @classmethod
     def of(cls, A: sp.spmatrix) -> SkylineCholesky:
@@ -100,11 +117,15 @@ class SkylineCholesky:
         start = np.concatenate([[0], np.cumsum(lengths)])
         rows = np.repeat(np.arange(n), lengths)
         cols = np.arange(start[-1]) - start[rows] + first[rows]
-        return cls(first, start, ab[rows - cols, cols], 1.0 / ab[0])
+        short = (lengths <= PADDED) & (np.arange(n) >= PADDED)
+        padded = np.zeros((n, PADDED))
+        entries = short[rows]
+        padded[rows[entries], cols[entries] - rows[entries] + PADDED] = ab[rows - cols, cols][entries]
+        return cls(first, start, ab[rows - cols, cols], 1.0 / ab[0], short, padded)
 
     @property
     def arrays(self) -> Skyline:
-        return Skyline(self.first, self.start, self.values, self.inverse_diagonal)
+        return Skyline(self.first, self.start, self.values, self.inverse_diagonal, self.short, self.padded)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """K^-1 b."""
@@ -159,7 +180,8 @@ class TrackArrays(NamedTuple):
 
 
 class VehicleArrays(NamedTuple):
-    """The vehicle's dense M, C, K_eff^-1 and weights, its wheel DOFs, K_eff^-1 between the wheels, the static loads [N]."""
+    """The vehicle's dense M, C, K_eff^-1 and weights, its wheel DOFs, K_eff^-1 between the wheels, the static loads [N],
+    and each row's columns [lo, hi) spanning the non-zero entries of M, C and K_eff^-1 (:func:`row_spans`)."""
 
     M: np.ndarray
     C: np.ndarray
@@ -168,6 +190,21 @@ class VehicleArrays(NamedTuple):
     wheel_dof: np.ndarray
     Hw: np.ndarray
     static_load: np.ndarray
+    span: np.ndarray
+
+
+def row_spans(*matrices: np.ndarray) -> np.ndarray:
+    """(n, 2) [lo, hi) of each row: the columns from the first to the last non-zero entry of that row in any matrix.
+
+    A train's cars share no DOF, so its matrices are block diagonal, ten columns a row in 80 on 8 cars: the products
+    over the spans skip the zeros (exact zeros, so the sums are the same to the bit) and grow with the cars instead of
+    their square. An empty row gets an empty span.
+    """
+    nonzero = np.logical_or.reduce([np.asarray(A) != 0 for A in matrices])
+    columns = np.arange(nonzero.shape[1])
+    lo = np.where(nonzero, columns, nonzero.shape[1]).min(axis=1, initial=nonzero.shape[1])
+    hi = np.where(nonzero, columns + 1, 0).max(axis=1, initial=0)
+    return np.stack([np.minimum(lo, hi), hi], axis=1).astype(np.int64)
 
 
 class Contacts(NamedTuple):
@@ -308,7 +345,8 @@ class NumbaFastSolver(solvers.FastSolver):
         track = TrackArrays(self._Ms if lumped else np.zeros(0), Rows.of(sp.csr_matrix((tr.ndof, tr.ndof)) if lumped else self._Ms),
                             Rows.of(self._Cs), tr.gravity)
         dense = [np.ascontiguousarray(A, dtype=float) for A in (ve.M, ve.C, self._Kv_inv, ve.gravity)]
-        vehicle = VehicleArrays(*dense, ve.wheel_dof.astype(np.int64), np.ascontiguousarray(self._Hw), np.asarray(ve.static_load, dtype=float))
+        vehicle = VehicleArrays(*dense, ve.wheel_dof.astype(np.int64), np.ascontiguousarray(self._Hw), np.asarray(ve.static_load, dtype=float),
+                                row_spans(*dense[:3]))
         sc = tr.support_contacts
         contacts = Contacts(float(p.hertz), float(p.contact_damping), float(contact.DAMPING_ONSET), sc.stiffness.astype(float),
                             sc.damping.astype(float), float(p.speed), self.tolerance * max(self._load_scale, 1.0), int(self.max_iterations),
