@@ -41,7 +41,9 @@ Cholesky factor L is non-zero only from the first column of row i of K_eff to
 the diagonal (Cholesky creates no fill outside that row envelope). Most rows
 reach back one rail node; only the ballast rows reach back a whole bay, which
 sets the half bandwidth. On Table 1 the envelope holds about 5 entries per row,
-the band 33.
+the band 33. The rows reaching back at most ``numba_backend.PADDED`` columns are
+swept at that fixed width from a padded copy (:func:`_forward`, :func:`_backward`):
+a loop of varying length mispredicts its exit at almost every row.
 
 numba's cache (``cache=True``) is keyed on this file only: the kernels call
 nothing compiled from other modules (a stale cache cannot hide a change there).
