@@ -14,7 +14,7 @@ operator (:class:`Observation`), so a new output (a pad force ``k (w_r - z_s) + 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -273,6 +273,17 @@ class Observation:
     def size(self) -> int:
         """Number of recorded values per time."""
         return self.operator.shape[0]
+
+    def first_rows(self, name: str, count: int) -> Observation:
+        """The same outputs with only the first ``count`` rows of output ``name`` (the outputs after it move up)."""
+        s = self.slices[name]
+        dropped = s.stop - s.start - count
+        if not 0 <= dropped <= s.stop - s.start:
+            raise ValueError(f"output {name}: {count} rows asked of its {s.stop - s.start}")
+        slices = {n: slice(r.start, r.start + count) if n == name else slice(r.start - dropped, r.stop - dropped) if r.start >= s.stop else r
+                  for n, r in self.slices.items()}
+        keep = np.r_[0:s.start + count, s.stop:self.size]
+        return replace(self, slices=slices, operator=self.operator[keep])
 
     def flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The operator as the kernels take it: (indptr, component of each entry, its column in that component, its value)."""

@@ -364,15 +364,15 @@ def _support_dofs(tr: track_model.Track) -> np.ndarray:
 
 def observation(model: Model, vehicle, points: np.ndarray, spacing: float) -> tuple[Observation, dict[str, slice]]:
     """The window's stacked outputs: :data:`KEPT` (the rail at the line ``points`` [m], clipped into the window), then per
-    window sleeper the rail above it, its support's displacement and acceleration, the force into the ground; and the
-    rows of the kept outputs in it."""
+    window sleeper the rail's acceleration above it, its support's displacement and acceleration, the force into the
+    ground; and the rows of the kept outputs in it."""
     tr = model.track
     support = _support(tr)
     obs = Observation.of(Observed(tr, vehicle, np.concatenate([_local(model, points, spacing), tr.mesh.sleeper_x])),
                          KEPT + (f"{support}_displacement", f"{support}_acceleration", "ground_force"))
+    obs = obs.first_rows("rail_displacement", len(points))  # above the sleepers only the acceleration is reduced
     kept = {name: obs.slices[name] for name in KEPT}
-    for name in ("rail_displacement", "rail_acceleration"):
-        kept[name] = slice(kept[name].start, kept[name].start + len(points))
+    kept["rail_acceleration"] = slice(kept["rail_acceleration"].start, kept["rail_acceleration"].start + len(points))
     return obs, kept
 
 
