@@ -314,16 +314,14 @@ class Recording:
         nearest = np.clip(np.ceil(model.track.forces["ground"].x / spacing - 0.5), 0, n - 1).astype(int)
         grounded = np.flatnonzero(np.isin(nearest, inner))
         rows, support = observation.slices, _support(model.track)
-
-        def picked(name: str, which: np.ndarray) -> np.ndarray:
-            return np.arange(rows[name].start, rows[name].stop)[which]
-
         line = model.first + inner
+        self._rows = {"line_sleeper_deflection_max": rows[f"{support}_displacement"], "line_sleeper_acceleration_max": rows[f"{support}_acceleration"],
+                      "line_rail_acceleration_max": rows["rail_acceleration"], "line_ground_force_max": rows["ground_force"]}
         self._reduced = {
-            "line_sleeper_deflection_max": (picked(f"{support}_displacement", inner), model.rest[_support_dofs(model.track)][inner], False, line),
-            "line_sleeper_acceleration_max": (picked(f"{support}_acceleration", inner), 0.0, True, line),
-            "line_rail_acceleration_max": (picked("rail_acceleration", inner + len(points)), 0.0, True, line),
-            "line_ground_force_max": (picked("ground_force", grounded), 0.0, False, model.first + nearest[grounded]),
+            "line_sleeper_deflection_max": (inner, model.rest[_support_dofs(model.track)][inner], False, line),
+            "line_sleeper_acceleration_max": (inner, 0.0, True, line),
+            "line_rail_acceleration_max": (inner + len(points), 0.0, True, line),
+            "line_ground_force_max": (grounded, 0.0, False, model.first + nearest[grounded]),
         }
 
     def reserve(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -345,8 +343,11 @@ class Recording:
                 kept[:, target][:, self._outside] = np.nan
         self.inner.commit(rows)
         for name, (columns, rest, absolute, index) in self._reduced.items():
-            block = values[:, columns] - rest
-            np.maximum.at(self.line[name], index, (np.abs(block) if absolute else block).max(axis=0))
+            # the block's extremes over the output's rows first (a view), then the sleepers picked: rounding is
+            # monotonic, so max(v - rest) is max(v) - rest and max |v| is max(max v, -min v), to the bit
+            rows = values[:, self._rows[name]]
+            top = rows.max(axis=0)[columns] - rest
+            np.maximum.at(self.line[name], index, np.maximum(top, -rows.min(axis=0)[columns]) if absolute else top)
 
 
 def _support(tr: track_model.Track) -> str:
