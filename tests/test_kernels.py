@@ -141,6 +141,8 @@ def test_short_rows_padded_to_a_fixed_width_give_the_envelope_solve_bit_for_bit(
     banded = newmark.BandedCholesky.of(sp.csc_matrix(K))
     skyline = numba_backend.SkylineCholesky.from_banded(banded)
     ab, width = banded.factor, numba_backend.PADDED  # LAPACK's lower band: ab[i - j, j] = L[i, j]
+    # numba does not check bounds: a short row before PADDED would read and write below b[0] unseen
+    assert not skyline.short[:width].any() and np.all((np.arange(n) - skyline.first)[skyline.short] <= width)
     for i in np.flatnonzero(skyline.short):
         j = np.arange(i - width, i)
         np.testing.assert_array_equal(skyline.padded[i], np.where(j >= skyline.first[i], ab[np.minimum(i - j, ab.shape[0] - 1), j], 0.0))
@@ -219,7 +221,7 @@ def test_the_block_between_the_wheels_updated_where_they_moved_is_the_whole_gath
 @given(seed=st.integers(0, 2**32 - 1), wheels=st.integers(1, 12))
 def test_the_wheels_rows_skip_only_pairs_whose_columns_do_not_reach_each_other(seed, wheels):
     """_wheel_system sums the track's share of wheel j's row over the wheels k whose columns' windows reach j's DOFs
-    (_reach): a train's wheels spread along a track where each column is short, so most pairs are skipped, and the
+    (_extent): a train's wheels spread along a track where each column is short, so most pairs are skipped, and the
     system is the one summed over every pair, bit for bit (the skipped blocks are zeros, as _gather gives them)."""
     rng = np.random.default_rng(seed)
     n, nq = 400, 4 * wheels
@@ -231,23 +233,23 @@ def test_the_wheels_rows_skip_only_pairs_whose_columns_do_not_reach_each_other(s
         columns[q, :hi - lo], windows[q] = rng.normal(size=hi - lo), (lo, hi)
     block = np.empty((nq, nq))
     kernels._gather(block, columns, windows, slot, flat, np.full(nq, -1, dtype=np.int64))
-    reach, everywhere = np.empty((wheels, 4), dtype=np.int64), np.empty((wheels, 4), dtype=np.int64)
-    kernels._reach(windows, slot, dofs, reach)
-    everywhere[:] = reach
+    extent, everywhere = np.empty((wheels, 4), dtype=np.int64), np.empty((wheels, 4), dtype=np.int64)
+    kernels._extent(windows, slot, dofs, extent)
+    everywhere[:] = extent
     everywhere[:, 2], everywhere[:, 3] = 0, n
     c = numba_backend.Coefficients.of(newmark.Scheme.named("average-acceleration", 6e-5))
     N, dN, Hw = rng.normal(size=(wheels, 4)), rng.normal(size=(wheels, 4)), rng.normal(size=(wheels, wheels))
     eta, eta_rate, u0, y_v = rng.normal(size=wheels), rng.normal(size=wheels), rng.normal(size=nq), rng.normal(size=wheels)
     track_state, vehicle_state = [rng.normal(size=n) for _ in range(3)], [rng.normal(size=wheels) for _ in range(3)]
     systems = []
-    for r in (reach, everywhere):
+    for r in (extent, everywhere):
         d0, v0, Dd, Dv = np.empty(wheels), np.empty(wheels), np.empty((wheels, wheels)), np.empty((wheels, wheels))
         kernels._wheel_system(c, 25.0, dofs, N, dN, eta, eta_rate, u0, block, r, Hw, np.arange(wheels), y_v, *track_state, *vehicle_state,
                               d0, v0, Dd, Dv)
         systems.append((d0, v0, Dd, Dv))
     for got, whole in zip(*systems):
         np.testing.assert_array_equal(got, whole)
-    apart = (reach[:, None, 1] < reach[None, :, 2]) | (reach[:, None, 0] >= reach[None, :, 3])
+    apart = (extent[:, None, 1] < extent[None, :, 2]) | (extent[:, None, 0] >= extent[None, :, 3])
     assert np.all(block.reshape(wheels, 4, wheels, 4).transpose(0, 2, 1, 3)[apart] == 0.0)
 
 

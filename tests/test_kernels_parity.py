@@ -222,9 +222,9 @@ def test_newton_system_kernels_are_the_fast_solvers(hanging, step, seed):
     kernels._influence(model.factor, flat, step, cache, slot)
     kernels._gather(block, cache.columns, cache.windows, slot, flat, np.full(4 * nw, -1, dtype=np.int64))
     kernels._project(u0, cache.columns, cache.windows, slot, r_s)
-    ve, reach = model.vehicle, np.empty((nw, 4), dtype=np.int64)
-    kernels._reach(cache.windows, slot, dofs, reach)
-    kernels._wheel_system(model.coef, model.contacts.speed, dofs, N, dN, steps.eta[0], steps.eta_rate[0], u0, block, reach, ve.Hw, ve.wheel_dof,
+    ve, extent = model.vehicle, np.empty((nw, 4), dtype=np.int64)
+    kernels._extent(cache.windows, slot, dofs, extent)
+    kernels._wheel_system(model.coef, model.contacts.speed, dofs, N, dN, steps.eta[0], steps.eta_rate[0], u0, block, extent, ve.Hw, ve.wheel_dof,
                           ve.K_inv @ r_v, st_.us, st_.vs, st_.as_, st_.uv, st_.vv, st_.av, d0, v0, Dd, Dv)
     kernels._support_rows(model.coef, model.contacts.speed, model.supports, st_.us, st_.vs, st_.as_, r_s, dofs, N, dN, nw, d0, v0, Dd, Dv)
     for got, ref in zip((d0, v0, Dd, Dv), expected):

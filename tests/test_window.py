@@ -321,3 +321,42 @@ def test_on_slab_track_the_window_gives_the_whole_lines_contact_forces_and_the_s
     # slabs the window's ends cut would ring; in the absorbing layers over them nothing is taken)
     a, b = reference.sleeper_acceleration_max.values, win.line_sleeper_acceleration_max.values
     assert np.abs(a[under] - b[under]).max() < 3e-2 * np.nanmax(a) and np.nanmax(b) < 1.01 * np.nanmax(a)
+
+
+@pytest.mark.parametrize("length", [6.0, None])
+def test_a_windows_slab_bearings_are_where_the_line_has_them(length):
+    """Wherever the window starts, its bearings in line coordinates are the line's within it: under 6 m slabs (laid
+    from their joints) and under one continuous slab (laid from the line's start, every 1.2 m; the window laid them
+    from its own start before, and the car ran over a different track: 3.3 times its static load, contact lost,
+    against 1.67 on the whole line)."""
+    from railvib.layers import bearing_positions
+
+    case = presets.load("floating-slab").replace({"slab.length": length, "sleeper.count": 400, "simulation.window": 50.0,
+                                                 "simulation.start_position": 100.0, "simulation.end_position": 104.0})
+    windows, s = window.Windows(case, vehicle_model.build(case), np.zeros(0)), case.sleeper.spacing
+    line = bearing_positions(case)
+    for first in (0, 1, 2, 7, 24, 101, 400 - windows.n):
+        lo, hi = windows._laid(first).rail_extent
+        inside = line[(line >= first * s + lo - 1e-9) & (line <= first * s + hi + 1e-9)]
+        np.testing.assert_allclose(bearing_positions(windows._laid(first)) + first * s, inside, rtol=0, atol=1e-9)
+
+
+def test_the_window_never_cuts_a_piece_of_slab_off_its_supports():
+    """A window's end crossing a floating slab within 1.8 m of its joint left a piece on fewer than two supports half a
+    sleeper spacing apart (at some positions no support at all: a singular stiffness, the static solve failed). Every
+    window is placed at most two sleepers behind where it was wanted, where both cut pieces rest on two supports; on
+    ballasted track where it was wanted."""
+    case = presets.load("floating-slab").replace({"sleeper.count": 200, "simulation.window": 30.0, "simulation.start_position": 60.0,
+                                                 "simulation.end_position": 70.0})
+    windows = window.Windows(case, vehicle_model.build(case), np.zeros(0))
+    last, moved = case.sleeper.count - windows.n, 0
+    for first in range(last + 1):
+        placed = windows.placed(first)
+        assert first - 2 <= placed <= first
+        assert window._supported(windows._laid(placed), window.cut_ends(placed, windows.n, case.sleeper.count))
+        moved += placed != first
+    assert moved >= 5
+    assert windows.at(windows.placed(55)).track.ndof  # 55 itself: a 0.25 m piece on nothing, not positive definite
+    ballast = line(sleepers=300, values={"simulation.window": "auto"})
+    ballasted = window.Windows(ballast, vehicle_model.build(ballast), np.zeros(0))
+    assert all(ballasted.placed(f) == f for f in range(0, 300 - ballasted.n, 7))

@@ -42,8 +42,11 @@ the diagonal (Cholesky creates no fill outside that row envelope). Most rows
 reach back one rail node; only the ballast rows reach back a whole bay, which
 sets the half bandwidth. On Table 1 the envelope holds about 5 entries per row,
 the band 33. The rows reaching back at most ``numba_backend.PADDED`` columns are
-swept at that fixed width from a padded copy (:func:`_forward`, :func:`_backward`):
-a loop of varying length mispredicts its exit at almost every row.
+swept at that fixed width from a padded copy (:func:`_forward`, :func:`_backward`,
+inlined rather than calls of the row functions, with a trip count that never changes):
+a loop of varying length mispredicts its exit at almost every row. The padding's
+zeros change no finite result (the sign of an exact zero aside); a non-finite entry
+of b spreads further through them, into a state that has diverged anyway.
 
 numba's cache (``cache=True``) is keyed on this file only: the kernels call
 nothing compiled from other modules (a stale cache cannot hide a change there).
@@ -71,7 +74,7 @@ def _forward_row(first, start, values, dinv, y, i, s, lowest):
 
     The factor's arrays are passed one by one, not as the Skyline tuple: the sweeps are the
     floor of a step, and numba keeps their loads out of the loop only for plain arguments
-    (35.6 against 31.5 us per solve on Table 1).
+    (35.6 against 31.5 us per solve on Table 1, before the short rows were padded).
     """
     offset = start[i] - first[i]
     for j in range(max(first[i], lowest), i):
@@ -456,17 +459,17 @@ def _observe(observation, state, out):
 
 
 @numba.njit(cache=True)
-def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, reach, Hw, wheel_dof, y_v, us, vs, as_, uv, vv, av, d0, v0, Dd, Dv):
+def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, extent, Hw, wheel_dof, y_v, us, vs, as_, uv, vv, av, d0, v0, Dd, Dv):
     """FastSolver._wheel_system from the gathered parts: d0, v0 (w,) and Dd, Dv (w, w) of the wheels' Newton system.
 
-    u0: K_eff^-1 r_s at the DOFs under the wheels; block_inverse: K_eff^-1 between them; reach: the
-    wheels' DOFs and their columns' rows (:func:`_reach`); y_v: the vehicle's K_eff^-1 r_v. Plain
+    u0: K_eff^-1 r_s at the DOFs under the wheels; block_inverse: K_eff^-1 between them; extent: the
+    wheels' DOFs and their columns' rows (:func:`_extent`); y_v: the vehicle's K_eff^-1 r_v. Plain
     arrays, not tuples: the loops below are the hot part of a step with many wheels, and numba
     reloads a tuple's array fields inside loops that store.
-    The track's share of wheel j's row is summed only over the wheels k whose columns reach j's
-    DOFs: for the others block_inverse holds zeros (its entries are 0 outside a column's window,
-    :func:`_entry`), which would add exact zeros, so the skipped pairs change no bit, and the cost
-    of a long train grows with its wheels instead of their square.
+    The track's share of wheel j's row (16 products per pair) is summed only over the wheels k whose
+    columns reach j's DOFs: for the others block_inverse holds zeros (its entries are 0 outside a
+    column's window, :func:`_entry`), which would add exact zeros, so the skipped pairs change no
+    bit. The loop over the pairs stays (w^2 comparisons and stores), with a small constant.
     """
     nw = N.shape[0]
     for j in range(nw):
@@ -478,7 +481,7 @@ def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, reach
             ncs += N[j, a] * _velocity_offset(c, us[d], vs[d], as_[d])
         for k in range(nw):
             gr, gs = 0.0, 0.0
-            if reach[j, 1] >= reach[k, 2] and reach[j, 0] < reach[k, 3]:
+            if extent[j, 1] >= extent[k, 2] and extent[j, 0] < extent[k, 3]:
                 for a in range(4):
                     for e in range(4):
                         G = block_inverse[4 * j + a, 4 * k + e]
@@ -494,15 +497,15 @@ def _wheel_system(c, speed, dofs, N, dN, eta, eta_rate, u0, block_inverse, reach
 
 
 @numba.njit(cache=True)
-def _reach(windows, slot, dofs, reach):
-    """reach[k] = (lowest, highest) DOF under wheel k, then [lo, hi) spanning the windows of its columns (slot[4k:4k+4])."""
+def _extent(windows, slot, dofs, extent):
+    """extent[k] = (lowest, highest) DOF under wheel k, then [lo, hi) spanning the windows of its columns (slot[4k:4k+4])."""
     for k in range(dofs.shape[0]):
-        reach[k, 0], reach[k, 1] = dofs[k, 0], dofs[k, 0]
-        reach[k, 2], reach[k, 3] = windows[slot[4 * k], 0], windows[slot[4 * k], 1]
+        extent[k, 0], extent[k, 1] = dofs[k, 0], dofs[k, 0]
+        extent[k, 2], extent[k, 3] = windows[slot[4 * k], 0], windows[slot[4 * k], 1]
         for a in range(1, 4):
             s = slot[4 * k + a]
-            reach[k, 0], reach[k, 1] = min(reach[k, 0], dofs[k, a]), max(reach[k, 1], dofs[k, a])
-            reach[k, 2], reach[k, 3] = min(reach[k, 2], windows[s, 0]), max(reach[k, 3], windows[s, 1])
+            extent[k, 0], extent[k, 1] = min(extent[k, 0], dofs[k, a]), max(extent[k, 1], dofs[k, a])
+            extent[k, 2], extent[k, 3] = min(extent[k, 2], windows[s, 0]), max(extent[k, 3], windows[s, 1])
 
 
 @numba.njit(cache=True)
@@ -629,7 +632,7 @@ def run_block(first_step, model, state, cache, kin, every, buffer, iterations):
     mpart, cpart, r_s = np.empty(n), np.empty(n), np.empty(n)
     slot, flat_before = np.empty(nq, dtype=np.int64), np.full(nq, -1, dtype=np.int64)
     block_inverse, u0 = np.empty((nq, nq)), np.empty(nq)  # K_eff^-1 between the DOFs under the wheels, K_eff^-1 r there
-    reach = np.empty((R.shape[0], 4), dtype=np.int64)
+    extent = np.empty((R.shape[0], 4), dtype=np.int64)
     Dd, Dv = np.empty((m + nc, m + nc)), np.empty((m + nc, m + nc))
     d0, v0, P = np.empty(m + nc), np.empty(m + nc), np.empty(m + nc)
     solves, row = 0, 0
@@ -648,9 +651,9 @@ def run_block(first_step, model, state, cache, kin, every, buffer, iterations):
             if not stored:  # nothing of the step is done yet: it is done again on the widened cache
                 return WIDER, step, solves, row, 0.0
             _gather(block_inverse, cache.columns, cache.windows, slot, flat, flat_before)
-            _reach(cache.windows, slot, dofs, reach)
+            _extent(cache.windows, slot, dofs, extent)
             _project(u0, cache.columns, cache.windows, slot, r_s)
-            _wheel_system(c, law.speed, dofs, N, dN, kin.eta[b], kin.eta_rate[b], u0, block_inverse, reach, ve.Hw, ve.wheel_dof,
+            _wheel_system(c, law.speed, dofs, N, dN, kin.eta[b], kin.eta_rate[b], u0, block_inverse, extent, ve.Hw, ve.wheel_dof,
                           _matvec(ve.K_inv, r_v, ve.span), state.us, state.vs, state.as_, state.uv, state.vv, state.av, d0, v0, Dd, Dv)
         # prescribed forces load the track before its supports are solved (PaperSolver._track_response)
         _support_rows(c, law.speed, model.supports, state.us, state.vs, state.as_, r_s, dofs, N, dN, m, d0, v0, Dd, Dv)

@@ -81,9 +81,9 @@ class SkylineCholesky:
     The short rows (87 % on Table 1: most rows reach back one rail node, 2 or 3 columns) are
     swept at one fixed width, with zeros in front: a loop whose length never changes is
     predicted, one whose length changes from row to row mispredicts its branch at almost
-    every row, and that, not the arithmetic, was most of a sweep (0.41-0.50 of the time per
-    solve with the short rows padded, on Table 1 and on an 8-car window). The zeros add exact
-    zeros, so the solution is the same to the bit.
+    every row, and that, not the arithmetic, was most of a sweep (0.37-0.51 of the time per
+    solve with the short rows padded, on Table 1 and on an 8-car window, pairs in one process). The
+    zeros add exact zeros, so a finite solution is the same to the bit (but for the sign of an exact zero).
 
     Attributes:
         first: (n,) column of the first stored entry of each row of L.

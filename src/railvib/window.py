@@ -40,7 +40,7 @@ import xarray as xr
 from . import newmark
 from . import track as track_model
 from .config import Case
-from .layers import bay_chain
+from .layers import bay_chain, bearing_positions
 from .outputs import Observation, Observed
 
 ABSORBING = 1.0 / 3.0
@@ -152,7 +152,7 @@ class Windows:
         self._models: dict[bytes, tuple[track_model.Track, np.ndarray]] = {}
         self.assemblies = self.shifts = 0
         self.absorbing = ABSORBING * margin(case)
-        self.start = self.at(first_sleeper(case, case.simulation.start_position - vehicle.wheel_offset[-1], self.n))
+        self.start = self.at(self.placed(first_sleeper(case, case.simulation.start_position - vehicle.wheel_offset[-1], self.n)))
         self.observation, self.kept_rows = observation(self.start, vehicle, points, case.sleeper.spacing)
         self.kept = Observation.of(Observed(self.start.track, vehicle, _local(self.start, points, case.sleeper.spacing)), KEPT)
 
@@ -172,19 +172,55 @@ class Windows:
         return Model(first, tr, rest, key, sides)
 
     def _laid(self, first: int) -> Case:
-        """The window's own case from line sleeper ``first``: separate slabs with their joints where the line has them."""
-        slab = self.case.slab
-        if self.case.track.form != "slab" or slab.length is None:
+        """The window's own case from line sleeper ``first``: separate slabs with their joints where the line has them, and
+        the bearings of a continuous slab where the line has them (laid from the line's start, every spacing)."""
+        slab, along = self.case.slab, first * self.case.sleeper.spacing
+        if self.case.track.form != "slab" or (slab.length is None and self.case.slab_support.kind != "discrete"):
             return self.local
-        offset = (slab.offset - first * self.case.sleeper.spacing) % slab.length
+        if slab.length is None:  # one segment the window's length and a spacing more, laid from the last line bearing's span before it
+            spacing = self.case.slab_support.spacing
+            lo, hi = self.local.rail_extent
+            length, behind = hi - lo + spacing, along % spacing
+            offset = 0.0 if min(behind, spacing - behind) < 1e-9 else length - behind
+            return self.local.model_copy(update={"slab": slab.model_copy(update={"length": length, "offset": offset})})
+        offset = (slab.offset - along) % slab.length
         offset = 0.0 if min(offset, slab.length - offset) < 1e-9 else offset
         return self.local.model_copy(update={"slab": slab.model_copy(update={"offset": offset})})
+
+    def placed(self, first: int, after: int = -1) -> int:
+        """The window's first sleeper nearest ``first`` (at it or behind it, down to ``after`` + 1; else ahead of it) whose
+        cuts leave every slab piece resting on two supports (:func:`_supported`); ``first`` itself on any other track.
+
+        A window's end cuts the slab it crosses; a piece of it too short to reach two of its bearings and fastenings
+        half a sleeper spacing apart is a free body (its stiffness singular, on 6 m floating slabs on 1.2 m bearings a
+        cut in the last 1.8 m of a slab). Behind the wanted sleeper the window holds more track behind the wheels and,
+        until its next move, its slack of a shift ahead of them (:func:`count`)."""
+        last = self.case.sleeper.count - self.n
+        behind, ahead = range(first, max(after, -1), -1), range(first + 1, last + 1)
+        for candidate in (*behind, *ahead):
+            if _supported(self._laid(candidate), cut_ends(candidate, self.n, self.case.sleeper.count)):
+                return candidate
+        raise ValueError(f"slab: no window of {self.n} sleepers along the line leaves every cut slab piece on two supports")
 
     def around(self, x: float) -> tuple[track_model.Track, float]:
         """The window centred on line position ``x`` [m] and ``x`` in its coordinates."""
         s = self.case.sleeper.spacing
         model = self.at(int(np.clip(round(x / s - self.n / 2), 0, self.case.sleeper.count - self.n)))
         return model.track, x - model.first * s
+
+
+def _supported(local: Case, sides: tuple[bool, bool]) -> bool:
+    """Whether the slab pieces at the window's cut ends (``sides``: rear, front) each rest on bearings or fastenings at
+    least half a sleeper spacing apart; always on a continuous support or off slab track."""
+    if local.track.form != "slab" or local.slab_support.kind != "discrete":
+        return True
+    bearings, fastenings = bearing_positions(local), local.sleeper.spacing * np.arange(local.sleeper.count)
+    pieces = local.slab_segments
+    for a, b in [piece for piece, cut in zip((pieces[0], pieces[-1]), sides) if cut]:
+        on = np.concatenate([x[(x >= a - 1e-9) & (x <= b + 1e-9)] for x in (bearings, fastenings)])
+        if on.size < 2 or np.ptp(on) < 0.5 * local.sleeper.spacing:
+            return False
+    return True
 
 
 def cut_ends(first: int, n: int, sleepers: int) -> tuple[bool, bool]:
@@ -345,9 +381,9 @@ class Recording:
         for name, (columns, rest, absolute, index) in self._reduced.items():
             # the block's extremes over the output's rows first (a view), then the sleepers picked: rounding is
             # monotonic, so max(v - rest) is max(v) - rest and max |v| is max(max v, -min v), to the bit
-            rows = values[:, self._rows[name]]
-            top = rows.max(axis=0)[columns] - rest
-            np.maximum.at(self.line[name], index, np.maximum(top, -rows.min(axis=0)[columns]) if absolute else top)
+            output = values[:, self._rows[name]]
+            top = output.max(axis=0)[columns] - rest
+            np.maximum.at(self.line[name], index, np.maximum(top, -output.min(axis=0)[columns]) if absolute else top)
 
 
 def _support(tr: track_model.Track) -> str:
@@ -433,7 +469,7 @@ def _run(solver: newmark.Integrator, windows: Windows, sink: Recording, steps: i
         solver.run(k, 1, sink, None if progress is None else (lambda d, _total: progress(start + d, steps)))
         done += k
         if done < steps and movable:
-            new = windows.at(min(model.first + SHIFT, line - windows.n))
+            new = windows.at(windows.placed(min(model.first + SHIFT, line - windows.n), after=model.first))
             carry(model, new, s, solver.state)
             problem = moved(solver.problem, model, new, s)
             if new.key == model.key:
