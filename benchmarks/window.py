@@ -9,7 +9,7 @@ Side by side in one run, on Case 1's track, car and AAR profile (fast solver, nu
 (c) a 2 km line with the 8-car train at 25 m/s, dt = 6e-5 s, recorded to a spool and written to a
     results file, in a fresh process: its peak memory and the wall time per simulated second;
 (d) the floating-slab preset's car on the window of a 2000-sleeper line at the auto margin of slab track
-    (window.SLAB_SHORTEST, 50 m with absorbing ends) against the 80 m that free ends needed.
+    (window.auto_margin, 52 m with absorbing ends) against the 80 m that free ends needed.
 
 Per-step costs are CPU time of the computing thread between the first and last progress calls
 (``run.timed_run``), the best of a few repeats; (c) is wall time of one run.
@@ -143,7 +143,8 @@ def main(length: float) -> None:
           "assembled again at every move)")
     margins = slab_margins()
     print(f"    80 m margin (free ends needed it):  {us(margins[80.0]['per_step'])}")
-    print(f"    auto, {window.SLAB_SHORTEST:g} m (absorbing ends):   {us(margins['auto']['per_step'])}  "
+    auto = window.auto_margin(presets.load("floating-slab"))
+    print(f"    auto, {auto:.0f} m (absorbing ends):   {us(margins['auto']['per_step'])}  "
           f"({margins['auto']['per_step'] / margins[80.0]['per_step']:.2f} x)")
 
     print(f"\n    load average now {os.getloadavg()[0]:.2f}")

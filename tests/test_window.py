@@ -206,6 +206,23 @@ def test_auto_margin_is_twelve_decay_lengths_of_the_static_deflection():
     assert window.margin(case.replace({"simulation.window": 20.0})) == 20.0
 
 
+def test_on_slab_track_the_auto_margin_grows_as_the_slabs_waves_decay_more_slowly():
+    """At least 3.3 / (beta_s sqrt(zeta)): beta_s^4 = k / (4 EI) of the slab on its bearings per metre, zeta = c / (2 sqrt(k m));
+    the floating-slab preset (6.9 MN/m and 4.4 kN s/m every 1.2 m under 612.5 kg/m, EI = 34e9 * 2.5e-3 N m^2)
+    52.1 m; a third of its damping asks sqrt(3) times as much; below zeta = 0.01, and undamped, that of 0.01; the
+    continuous slab's 14 m leaves its 50 m floor."""
+    case = presets.load("floating-slab")
+    k, c, m = 6.9e6 / 1.2, 4.4e3 / 1.2, 612.5
+    beta = (k / (4 * case.slab.youngs_modulus * case.slab.second_moment)) ** 0.25
+    zeta = c / (2 * np.sqrt(k * m))
+    assert window.auto_margin(case) == pytest.approx(3.3 / (beta * np.sqrt(zeta)), rel=1e-12) == pytest.approx(52.06, abs=0.01)
+    lighter = case.replace({"slab_support.damping": 4.4e3 / 3})
+    assert window.auto_margin(lighter) == pytest.approx(np.sqrt(3) * window.auto_margin(case), rel=1e-12)
+    undamped = window.auto_margin(case.replace({"slab_support.damping": 0.0}))
+    assert undamped == window.auto_margin(case.replace({"slab_support.damping": 0.01 / zeta * 4.4e3})) == pytest.approx(3.3 / (beta * 0.1))
+    assert window.slab_margin(presets.load("slab")) < 15.0 and window.auto_margin(presets.load("slab")) == window.SLAB_SHORTEST
+
+
 def test_a_line_no_longer_than_a_window_is_run_whole():
     """A window as long as the line would model it all: the run is the whole line's (sleeper histories, no window attributes)."""
     ds = interaction.simulate(line(sleepers=60, start=22.0, end=24.0, values=AUTO, points=()))
@@ -300,11 +317,12 @@ def slabs(request):
 
 def test_on_slab_track_the_window_gives_the_whole_lines_contact_forces_and_the_slab_under_the_train(slabs):
     """On a continuous slab and on 6 m floating slabs (free joints moving through the window, which is assembled again
-    as their phase changes) with the 50 m margin of slab track: contact forces within 0.1 % of the static load of the
+    as their phase changes) with the auto margins of slab track (50 m; 52 m on the floating slab's damping, zeta = 0.031):
+    contact forces within 0.1 % of the static load of the
     whole line's, the slab's deflection and the force into the ground under the train's path within 3e-4 of their
     peaks (1.8e-4 on the floating slab, 3.5e-5 with an 80 m margin), its acceleration within 3e-2, the rail's displacement at a passed point within 3e-4."""
     whole, win = slabs
-    assert win.attrs["window_shifts"] >= 3 and win.attrs["window_margin"] == window.SLAB_SHORTEST
+    assert win.attrs["window_shifts"] >= 3 and win.attrs["window_margin"] in (window.SLAB_SHORTEST, pytest.approx(52.06, abs=0.01))
     assert np.abs(win.contact_force.values - whole.contact_force.values).max() < 1e-3 * whole.static_load.values.max()
     x = win.line_sleeper_x.values
     under = ((x[:, None] > whole.wheel_x.values[0]) & (x[:, None] < whole.wheel_x.values[-1])).any(axis=1)

@@ -314,7 +314,7 @@ def window_margin_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> l
     auto = window.auto_margin(case)
     return _outside("simulation.window", given, auto, None, "m",
                     f"shorter than the 'auto' margin ({window.DECAY_LENGTHS:g} decay lengths of the track's static deflection, at least "
-                    f"{window.SHORTEST:g} m, {window.SLAB_SHORTEST:g} m on slab track), the window's ends reach the wheels (errors of per "
+                    f"{window.SHORTEST:g} m; on slab track {window.SLAB_SHORTEST:g} m, more on a lightly damped support), the window's ends reach the wheels (errors of per "
                     "cent of the static load; docs/window.md): give 'auto' or more")
 
 

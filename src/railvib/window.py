@@ -65,7 +65,17 @@ SLAB_SHORTEST = 50.0
 """Smallest margin of the 'auto' window on slab track [m]: there the dynamic response travels much further than the
 static deflection decays (the slab's waves above its resonance on the support, hardly damped), so 12 / beta leaves
 errors of 1-4 % of the static load in the contact force; 50 m, with its absorbing layers, brings both slab presets within
-3.2e-4 of it (docs/window.md)."""
+3.2e-4 of it over a 20 m run (7e-4 over 60 m on the floating slab, whose waves build up: docs/window.md)."""
+
+SLAB_DAMPING_LENGTHS = 3.3
+"""On slab track the 'auto' margin is also at least this many 1 / (beta_s sqrt(zeta)), beta_s the slab's decay wavenumber
+on its support and zeta the support's damping ratio (:func:`slab_margin`): the margin a lightly damped slab needs grows as
+its waves decay more slowly. Measured on eleven floating slabs (6-40 Hz on their bearings, zeta 0.01-0.15), the runs
+long enough (60-120 m) for the error to build up: a contact force within 1e-3 of the static load needed 2.7-3.0 of these
+lengths where it was resolved (docs/window.md)."""
+
+SLAB_LEAST_DAMPING = 0.01
+"""The smallest damping ratio :func:`slab_margin` takes: below it, where it was not measured, the margin of zeta = 0.01."""
 
 
 LONG_LINE = 1000
@@ -89,8 +99,23 @@ def margin(case: Case) -> float:
 
 
 def auto_margin(case: Case) -> float:
-    """The 'auto' margin [m]: DECAY_LENGTHS / beta, at least :data:`SHORTEST` (:data:`SLAB_SHORTEST` on slab track)."""
-    return max(SLAB_SHORTEST if case.track.form == "slab" else SHORTEST, DECAY_LENGTHS / decay_wavenumber(case))
+    """The 'auto' margin [m]: DECAY_LENGTHS / beta, at least :data:`SHORTEST`; on slab track at least :data:`SLAB_SHORTEST`
+    and :func:`slab_margin`."""
+    if case.track.form == "slab":
+        return max(SLAB_SHORTEST, slab_margin(case), DECAY_LENGTHS / decay_wavenumber(case))
+    return max(SHORTEST, DECAY_LENGTHS / decay_wavenumber(case))
+
+
+def slab_margin(case: Case) -> float:
+    """:data:`SLAB_DAMPING_LENGTHS` / (beta_s sqrt(zeta)) [m] of slab track: beta_s^4 = k / (4 EI) of the slab on its
+    support, zeta = c / (2 sqrt(k m)) of its mass on that support (k, c, m per metre; zeta at least
+    :data:`SLAB_LEAST_DAMPING`). 52 m for the floating-slab preset (zeta 0.031), 15 m for the continuous slab."""
+    support = case.slab_support
+    per_metre = 1.0 / support.spacing if support.kind == "discrete" else 1.0
+    k, c, m = support.stiffness * per_metre, support.damping * per_metre, case.slab.mass_per_length
+    zeta = max(c / (2.0 * math.sqrt(k * m)), SLAB_LEAST_DAMPING)
+    beta = (k / (4.0 * case.slab.youngs_modulus * case.slab.second_moment)) ** 0.25
+    return SLAB_DAMPING_LENGTHS / (beta * math.sqrt(zeta))
 
 
 def decay_wavenumber(case: Case) -> float:
