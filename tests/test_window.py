@@ -378,3 +378,13 @@ def test_the_window_never_cuts_a_piece_of_slab_off_its_supports():
     ballast = line(sleepers=300, values={"simulation.window": "auto"})
     ballasted = window.Windows(ballast, vehicle_model.build(ballast), np.zeros(0))
     assert all(ballasted.placed(f) == f for f in range(0, 300 - ballasted.n, 7))
+
+
+def test_a_line_where_no_window_can_rest_its_cut_slab_pieces_is_refused_in_one_line(monkeypatch):
+    """Were every position to leave a cut piece of slab on fewer than two supports, the run is refused naming the window."""
+    case = presets.load("floating-slab").replace({"sleeper.count": 200, "simulation.window": 30.0, "simulation.start_position": 60.0,
+                                                 "simulation.end_position": 70.0})
+    windows = window.Windows(case, vehicle_model.build(case), np.zeros(0))
+    monkeypatch.setattr(window, "_supported", lambda local, sides: False)
+    with pytest.raises(ConfigError, match=r"^simulation.window = 30 m: no window of 131 sleepers .* give 'off'"):
+        windows.placed(40)

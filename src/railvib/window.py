@@ -39,7 +39,7 @@ import xarray as xr
 
 from . import newmark
 from . import track as track_model
-from .config import Case
+from .config import Case, ConfigError
 from .layers import bay_chain, bearing_positions
 from .outputs import Observation, Observed
 
@@ -219,13 +219,18 @@ class Windows:
         A window's end cuts the slab it crosses; a piece of it too short to reach two of its bearings and fastenings
         half a sleeper spacing apart is a free body (its stiffness singular, on 6 m floating slabs on 1.2 m bearings a
         cut in the last 1.8 m of a slab). Behind the wanted sleeper the window holds more track behind the wheels and,
-        until its next move, its slack of a shift ahead of them (:func:`count`)."""
+        until its next move, its slack of a shift ahead of them (:func:`count`).
+
+        Raises:
+            ConfigError: no position along the line leaves the cut pieces on two supports.
+        """
         last = self.case.sleeper.count - self.n
         behind, ahead = range(first, max(after, -1), -1), range(first + 1, last + 1)
         for candidate in (*behind, *ahead):
             if _supported(self._laid(candidate), cut_ends(candidate, self.n, self.case.sleeper.count)):
                 return candidate
-        raise ValueError(f"slab: no window of {self.n} sleepers along the line leaves every cut slab piece on two supports")
+        raise ConfigError(f"simulation.window = {margin(self.case):g} m: no window of {self.n} sleepers along the line leaves every slab "
+                          "piece it cuts on two supports; give 'off' (the whole line) or another margin")
 
     def around(self, x: float) -> tuple[track_model.Track, float]:
         """The window centred on line position ``x`` [m] and ``x`` in its coordinates."""
