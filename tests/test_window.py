@@ -320,7 +320,7 @@ def test_on_slab_track_the_window_gives_the_whole_lines_contact_forces_and_the_s
     as their phase changes) with the auto margins of slab track (50 m; 52 m on the floating slab's damping, zeta = 0.031):
     contact forces within 0.1 % of the static load of the
     whole line's, the slab's deflection and the force into the ground under the train's path within 3e-4 of their
-    peaks (1.8e-4 on the floating slab, 3.5e-5 with an 80 m margin), its acceleration within 3e-2, the rail's displacement at a passed point within 3e-4."""
+    peaks (2.0e-4 on the floating slab at its 52 m, 1.8e-4 at 50 m, 3.5e-5 with an 80 m margin), its acceleration within 3e-2, the rail's displacement at a passed point within 3e-4 (2.1e-4)."""
     whole, win = slabs
     assert win.attrs["window_shifts"] >= 3 and win.attrs["window_margin"] in (window.SLAB_SHORTEST, pytest.approx(52.06, abs=0.01))
     assert np.abs(win.contact_force.values - whole.contact_force.values).max() < 1e-3 * whole.static_load.values.max()
