@@ -290,6 +290,21 @@ def test_a_margin_shorter_than_the_auto_one_is_warned_with_the_auto_one():
     assert not [f for f in plausibility.check(whole) if f.key == "simulation.window"]
 
 
+def test_a_slab_support_damped_less_than_the_window_was_measured_at_is_warned():
+    """On a windowed floating slab whose bearings damp it at zeta = 0.0035 (500 N s/m each, under 0.01 where the slab rule
+    was measured): one warning naming the damping, its ratio and the 0.01; the preset's 0.031, or the line run whole, none."""
+    from railvib import plausibility
+
+    def damping_findings(case):
+        return [str(f) for f in plausibility.check(case) if f.key.startswith("slab_support.damping")]
+
+    light = presets.load("floating-slab").replace({"sleeper.count": 2000, "slab_support.damping": 500.0})
+    found = damping_findings(light)
+    assert len(found) == 1 and found[0].startswith("slab_support.damping (damping ratio of the slab on it) = 0.003511: typical >= 0.01;")
+    assert not damping_findings(light.replace({"slab_support.damping": 4.4e3}))
+    assert not damping_findings(light.replace({"simulation.window": "off"}))
+
+
 def test_not_given_the_window_runs_lines_of_more_than_a_thousand_sleepers_where_it_can():
     """No simulation.window: the whole line up to 1000 sleepers (every preset's results unchanged), 'auto' on 1001 (the run
     has the window's attributes) and on a long floating slab, but the whole line with [output] variables (which the

@@ -304,15 +304,23 @@ def recording_findings(case: Case) -> list[Finding]:
 
 
 def window_margin_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> list[Finding]:
-    """A travelling window's margin [m] given shorter than the auto one, where the track's response has decayed (none
-    when the line is no longer than the window: it is run whole)."""
+    """A travelling window's margin [m] given shorter than the auto one, where the track's response has decayed, and on
+    slab track a support damping ratio below the least its auto margin was measured at (none when the line is no longer
+    than the window: it is run whole)."""
     from . import window
 
     given = window.chosen(case)
-    if given in ("off", "auto") or not window.runs(case, vehicle):
+    if given == "off" or not window.runs(case, vehicle):
         return []
+    found = []
+    if case.track.form == "slab":
+        found = _outside("slab_support.damping (damping ratio of the slab on it)", window.slab_damping_ratio(case), window.SLAB_LEAST_DAMPING,
+                         None, "", "below what the window's margin on slab track was measured at: the slab's waves barely decay, and the "
+                         "auto margin is that of 0.01 (docs/window.md); compare with simulation.window = 'off' or a longer margin")
+    if given == "auto":
+        return found
     auto = window.auto_margin(case)
-    return _outside("simulation.window", given, auto, None, "m",
+    return found + _outside("simulation.window", given, auto, None, "m",
                     f"shorter than the 'auto' margin ({window.DECAY_LENGTHS:g} decay lengths of the track's static deflection, at least "
                     f"{window.SHORTEST:g} m; on slab track {window.SLAB_SHORTEST:g} m, more on a lightly damped support), the window's ends reach the wheels (errors of per "
                     "cent of the static load; docs/window.md): give 'auto' or more")

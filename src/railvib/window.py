@@ -110,12 +110,22 @@ def slab_margin(case: Case) -> float:
     """:data:`SLAB_DAMPING_LENGTHS` / (beta_s sqrt(zeta)) [m] of slab track: beta_s^4 = k / (4 EI) of the slab on its
     support, zeta = c / (2 sqrt(k m)) of its mass on that support (k, c, m per metre; zeta at least
     :data:`SLAB_LEAST_DAMPING`). 52 m for the floating-slab preset (zeta 0.031), 15 m for the continuous slab."""
+    zeta = max(slab_damping_ratio(case), SLAB_LEAST_DAMPING)
+    beta = (_slab_support_per_metre(case)[0] / (4.0 * case.slab.youngs_modulus * case.slab.second_moment)) ** 0.25
+    return SLAB_DAMPING_LENGTHS / (beta * math.sqrt(zeta))
+
+
+def slab_damping_ratio(case: Case) -> float:
+    """zeta = c / (2 sqrt(k m)) of the slab's mass per metre m [kg/m] on its support's k [N/m per m] and c [N s/m per m]."""
+    k, c = _slab_support_per_metre(case)
+    return c / (2.0 * math.sqrt(k * case.slab.mass_per_length))
+
+
+def _slab_support_per_metre(case: Case) -> tuple[float, float]:
+    """The slab support's stiffness [N/m per m] and damping [N s/m per m]: a bearing's over their spacing, or the layer's."""
     support = case.slab_support
     per_metre = 1.0 / support.spacing if support.kind == "discrete" else 1.0
-    k, c, m = support.stiffness * per_metre, support.damping * per_metre, case.slab.mass_per_length
-    zeta = max(c / (2.0 * math.sqrt(k * m)), SLAB_LEAST_DAMPING)
-    beta = (k / (4.0 * case.slab.youngs_modulus * case.slab.second_moment)) ** 0.25
-    return SLAB_DAMPING_LENGTHS / (beta * math.sqrt(zeta))
+    return support.stiffness * per_metre, support.damping * per_metre
 
 
 def decay_wavenumber(case: Case) -> float:
