@@ -396,10 +396,30 @@ def test_the_window_never_cuts_a_piece_of_slab_off_its_supports():
 
 
 def test_a_line_where_no_window_can_rest_its_cut_slab_pieces_is_refused_in_one_line(monkeypatch):
-    """Were every position to leave a cut piece of slab on fewer than two supports, the run is refused naming the window."""
+    """Were every position to leave a cut piece of slab on fewer than two supports, the run is refused naming the window
+    and where; a move within a shift of the line's end keeps the window where it is instead."""
     case = presets.load("floating-slab").replace({"sleeper.count": 200, "simulation.window": 30.0, "simulation.start_position": 60.0,
                                                  "simulation.end_position": 70.0})
     windows = window.Windows(case, vehicle_model.build(case), np.zeros(0))
     monkeypatch.setattr(window, "_supported", lambda local, sides: False)
-    with pytest.raises(ConfigError, match=r"^simulation.window = 30 m: no window of 131 sleepers .* give 'off'"):
+    with pytest.raises(ConfigError, match=r"^simulation.window = 30 m: no window of 131 sleepers near line sleeper 40 .* give 'off'"):
         windows.placed(40)
+    with pytest.raises(ConfigError, match="near line sleeper 50"):
+        windows.placed(50, after=42)  # a move mid-line
+    assert windows.placed(69, after=63) == 63  # a move within a shift of the line's end: the window stays
+
+
+def test_a_window_that_cannot_move_near_the_lines_end_stays_and_the_run_goes_on(monkeypatch):
+    """Were no sound position left within a shift of the line's end, the window stays where it is for the rest of the run
+    (its front within a shift of the line's end): the contact forces stay within 1e-3 of the static load of the whole line's."""
+    case = line(sleepers=110, start=45.0, end=62.0, points=())
+    whole, moving = interaction.simulate(case), interaction.simulate(case.replace(AUTO))
+    placed = window.Windows.placed
+
+    def stays_near_the_end(self, first, after=-1):
+        return after if after >= 0 and self.case.sleeper.count - self.n - after <= window.SHIFT else placed(self, first, after)
+
+    monkeypatch.setattr(window.Windows, "placed", stays_near_the_end)
+    win = interaction.simulate(case.replace(AUTO))
+    assert win.attrs["window_shifts"] == moving.attrs["window_shifts"] - 1 == 2  # its last move not made
+    assert np.abs(win.contact_force.values - whole.contact_force.values).max() < 1e-3 * whole.static_load.values.max()

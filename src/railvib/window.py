@@ -223,8 +223,9 @@ class Windows:
         return self.local.model_copy(update={"slab": slab.model_copy(update={"offset": offset})})
 
     def placed(self, first: int, after: int = -1) -> int:
-        """The window's first sleeper nearest ``first`` (at it or behind it, down to ``after`` + 1; else ahead of it) whose
-        cuts leave every slab piece resting on two supports (:func:`_supported`); ``first`` itself on any other track.
+        """The window's first sleeper nearest ``first`` (at it or behind it, down to ``after`` + 1; else up to two ahead)
+        whose cuts leave every slab piece resting on two supports (:func:`_supported`); ``first`` itself on any other
+        track. A window moving on from sleeper ``after`` within a shift of the line's end that finds none stays there.
 
         A window's end cuts the slab it crosses; a piece of it too short to reach two of its bearings and fastenings
         half a sleeper spacing apart is a free body (its stiffness singular, on 6 m floating slabs on 1.2 m bearings a
@@ -232,15 +233,17 @@ class Windows:
         until its next move, its slack of a shift ahead of them (:func:`count`).
 
         Raises:
-            ConfigError: no position along the line leaves the cut pieces on two supports.
+            ConfigError: no position near ``first`` leaves the cut pieces on two supports.
         """
         last = self.case.sleeper.count - self.n
-        behind, ahead = range(first, max(after, -1), -1), range(first + 1, last + 1)
+        behind, ahead = range(first, max(after, -1), -1), range(first + 1, min(first + 2, last) + 1)
         for candidate in (*behind, *ahead):
             if _supported(self._laid(candidate), cut_ends(candidate, self.n, self.case.sleeper.count)):
                 return candidate
-        raise ConfigError(f"simulation.window = {margin(self.case):g} m: no window of {self.n} sleepers along the line leaves every slab "
-                          "piece it cuts on two supports; give 'off' (the whole line) or another margin")
+        if 0 <= after and last - after <= SHIFT:
+            return after
+        raise ConfigError(f"simulation.window = {margin(self.case):g} m: no window of {self.n} sleepers near line sleeper {first} leaves "
+                          "every slab piece it cuts on two supports; give 'off' (the whole line) or another margin")
 
     def around(self, x: float) -> tuple[track_model.Track, float]:
         """The window centred on line position ``x`` [m] and ``x`` in its coordinates."""
@@ -499,9 +502,9 @@ def _run(solver: newmark.Integrator, windows: Windows, sink: Recording, steps: i
     s, V, dt = case.sleeper.spacing, case.simulation.speed, case.simulation.time_step
     last = case.simulation.start_position - windows.vehicle.wheel_offset[-1]
     m, line = margin(case), case.sleeper.count
-    done = 0
+    done, stuck = 0, False
     while done < steps:
-        movable = model.first + windows.n < line
+        movable = model.first + windows.n < line and not stuck
         due = (model.first + SHIFT) * s + m - last - V * dt * done
         k = steps - done if not movable else int(np.clip(math.ceil(due / (V * dt)), 1, steps - done))
         start = done
@@ -509,7 +512,11 @@ def _run(solver: newmark.Integrator, windows: Windows, sink: Recording, steps: i
         solver.run(k, 1, sink, None if progress is None else (lambda d, _total: progress(start + d, steps)))
         done += k
         if done < steps and movable:
-            new = windows.at(windows.placed(min(model.first + SHIFT, line - windows.n), after=model.first))
+            first = windows.placed(min(model.first + SHIFT, line - windows.n), after=model.first)
+            if first == model.first:  # no sound position ahead, within a shift of the line's end: the window stays
+                stuck = True
+                continue
+            new = windows.at(first)
             carry(model, new, s, solver.state)
             problem = moved(solver.problem, model, new, s)
             if new.key == model.key:
