@@ -19,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -90,11 +91,13 @@ def effective_matrix(case: Case, dt: float):
 
 
 def floors(case: Case) -> dict:
-    """One back-substitution of the factored track: SciPy banded, skyline from Python, skyline inside numba."""
+    """One back-substitution of the factored track: SciPy banded, skyline from Python, skyline inside numba, and inside
+    numba over every row's envelope (the short rows not at their padded width: the sweeps before the padding)."""
     _, A = effective_matrix(case, case.simulation.time_step)
     banded = newmark.BandedCholesky.of(A)
     skyline = numba_backend.SkylineCholesky.from_banded(banded)
     b = np.random.default_rng(0).standard_normal(A.shape[0])
+    envelope = replace(skyline, short=np.zeros(A.shape[0], dtype=bool))
     kernels.repeated_solves(skyline.arrays, b, 1)
     skyline.solve(b)
 
@@ -119,6 +122,8 @@ def floors(case: Case) -> dict:
         "scipy": per_call(scipy_solves, 2000),
         "skyline_python": per_call(python_skyline, 2000),
         "skyline": per_call(lambda k: kernels.repeated_solves(skyline.arrays, b, k), 5000),
+        "skyline_envelope": per_call(lambda k: kernels.repeated_solves(envelope.arrays, b, k), 5000),
+        "short_rows": float(skyline.short.mean()),
     }
 
 
@@ -244,6 +249,8 @@ def main() -> None:
     print(f"    scipy cho_solve_banded        {us(f['scipy'])} per solve (from Python)")
     print(f"    skyline, numba, from Python   {us(f['skyline_python'])} per solve (call overhead included)")
     print(f"    skyline, numba, inside numba  {us(f['skyline'])} per solve  <- the floor")
+    print(f"    the same over every row's envelope {us(f['skyline_envelope'])} per solve: the {100 * f['short_rows']:.0f} % short rows "
+          f"at their padded width take {f['skyline'] / f['skyline_envelope']:.2f} of its time")
     floor = f["skyline"]
 
     print(f"\n(b) Cost per step on the Table 1 mesh (dt = {dt:g} s, average acceleration after the switch)")
