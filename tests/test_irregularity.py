@@ -483,3 +483,37 @@ def test_the_cosines_of_many_wheels_at_once_are_their_sums_one_by_one(cosines, w
     scale = np.abs(comb.coefficients).sum()
     np.testing.assert_allclose(elevation, comb.elevation(x), rtol=0, atol=1e-12 * scale * max(1.0, reach))
     np.testing.assert_allclose(slope, comb.slope(x), rtol=0, atol=1e-12 * scale * comb.wavenumbers[-1] * max(1.0, reach))
+
+
+@settings(max_examples=60, deadline=None)
+@given(positions=st.lists(st.floats(-1e4, 1e4, allow_nan=False), min_size=0, max_size=30, unique=True),
+       elevations=st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=30, max_size=30),
+       header=st.booleans(), newline=st.sampled_from(["\n", "\r\n"]), spaced=st.booleans(), noise=st.integers(0, 6),
+       seed=st.integers(0, 2**16))
+def test_a_record_read_at_once_is_the_record_read_line_by_line(positions, elevations, header, newline, spaced, noise, seed):
+    """Any record, valid or not (comments, blank lines, a header, spaces, CRLF, and now and then a damaged line: unsorted,
+    three columns, NaN, text, quotes): the fast NumPy reading gives the line by line reading's numbers to the bit, or
+    leaves the record to it, and never accepts what it refuses; a valid unquoted record it reads itself."""
+    rng = np.random.default_rng(seed)
+    xs = sorted(positions)
+    lines = ["position_m,elevation_m"] if header else []
+    for x, z in zip(xs, elevations):
+        lines.append(f"{x!r}, {z!r}" if spaced else f"{x!r},{z!r}")
+        if rng.random() < 0.1:
+            lines.append(rng.choice(["# a comment", "", "   "]))
+    damaged = noise == 0 and lines
+    if damaged:
+        lines.insert(int(rng.integers(0, len(lines))), str(rng.choice(["5,nan", "1,2,3", "abc,1", '"1.0","2.0"', "-1e9,0", "1,"])))
+    text = newline.join(lines) + newline
+    try:
+        slow = ir._parsed_line_by_line(text, ConfigError)
+    except ConfigError:
+        slow = None
+    fast = ir._parsed_at_once(text)
+    if fast is not None:
+        assert slow is not None
+        for a, b in zip(fast, slow):
+            np.testing.assert_array_equal(a, b)
+            assert a.tobytes() == b.tobytes()
+    if not damaged and len(xs) >= 2:
+        assert fast is not None
