@@ -363,7 +363,7 @@ def _parsed_at_once(text: str) -> tuple[np.ndarray, np.ndarray] | None:
     (:func:`_parsed_line_by_line` then reads it, and names the line and the problem).
 
     The same numbers to the bit as the line by line reading (both round each decimal correctly), in a fraction of its
-    time and memory: a 10 km record at 1 cm, a million lines, in 0.9 s and 139 MB instead of 10-20 s and 200 MB.
+    time and memory: a 10 km record at 1 cm, a million lines, in 0.9-1.0 s and 139 MB instead of 3.7 s and 200 MB.
     """
     if '"' in text:  # CSV quoting: the csv module's to read
         return None
