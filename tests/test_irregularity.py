@@ -517,3 +517,23 @@ def test_a_record_read_at_once_is_the_record_read_line_by_line(positions, elevat
             assert a.tobytes() == b.tobytes()
     if not damaged and len(xs) >= 2:
         assert fast is not None
+
+
+@pytest.mark.parametrize("text", ["0\t,1\n1,\t2\n", "+0,1\n+1,-2\n", "0,1\n1_0,2\n", "0,1\n5\n7,1\n", "0,1\n , \n2,1\n", "0,1\n1,2,\n",
+                                  "0,1\r1,2\r", "0,1\n\x0c1,2\n", "x,y\n0,1\n1e1,2E-3\n", "0,1\n1,2 # note\n", "\u00a00,1\n1,2\n"])
+def test_odd_records_read_at_once_are_read_as_line_by_line_or_left_to_it(text):
+    """Tabs, signs, underscores, a lone value, a blank field, a trailing comma, other line breaks, an inline comment, a
+    no-break space: the fast reading gives the line by line reading's bits or leaves the record to it."""
+    try:
+        slow = ir._parsed_line_by_line(text, ConfigError)
+    except ConfigError:
+        slow = None
+    fast = ir._parsed_at_once(text)
+    assert fast is None or (slow is not None and all(a.tobytes() == b.tobytes() for a, b in zip(fast, slow)))
+
+
+def test_a_byte_order_mark_does_not_hide_the_first_point(tmp_path):
+    """A record saved with a UTF-8 byte-order mark (as some spreadsheets write it) keeps its first point."""
+    f = tmp_path / "bom.csv"
+    f.write_bytes("0.0,1e-3\n1.0,0.0\n".encode("utf-8-sig"))
+    np.testing.assert_array_equal(ir.measured_profile(f).points[0], [0.0, 1.0])

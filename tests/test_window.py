@@ -296,11 +296,11 @@ def test_a_slab_support_damped_less_than_the_window_was_measured_at_is_warned():
     from railvib import plausibility
 
     def damping_findings(case):
-        return [str(f) for f in plausibility.check(case) if f.key.startswith("slab_support.damping")]
+        return [str(f) for f in plausibility.check(case) if f.key == "slab support damping ratio"]
 
     light = presets.load("floating-slab").replace({"sleeper.count": 2000, "slab_support.damping": 500.0})
     found = damping_findings(light)
-    assert len(found) == 1 and found[0].startswith("slab_support.damping (damping ratio of the slab on it) = 0.003511: typical >= 0.01;")
+    assert len(found) == 1 and found[0].startswith("slab support damping ratio = 0.003511: typical >= 0.01; c / (2 sqrt(k m)) of the slab on slab_support.damping")
     assert not damping_findings(light.replace({"slab_support.damping": 4.4e3}))
     assert not damping_findings(light.replace({"simulation.window": "off"}))
 
@@ -327,7 +327,7 @@ def slabs(request):
     """A slab preset's track and car on 400 sleepers, the leading wheel from 100 to 120 m: whole and on the window."""
     case = presets.load(request.param).replace({"sleeper.count": 400, "simulation.start_position": 100.0, "simulation.end_position": 120.0,
                                                 "output.points": [110.0]})
-    return pair(case)
+    return (*pair(case), case)
 
 
 def test_on_slab_track_the_window_gives_the_whole_lines_contact_forces_and_the_slab_under_the_train(slabs):
@@ -336,8 +336,9 @@ def test_on_slab_track_the_window_gives_the_whole_lines_contact_forces_and_the_s
     contact forces within 0.1 % of the static load of the
     whole line's, the slab's deflection and the force into the ground under the train's path within 3e-4 of their
     peaks (2.0e-4 on the floating slab at its 52 m, 1.8e-4 at 50 m, 3.5e-5 with an 80 m margin), its acceleration within 3e-2, the rail's displacement at a passed point within 3e-4 (2.1e-4)."""
-    whole, win = slabs
-    assert win.attrs["window_shifts"] >= 3 and win.attrs["window_margin"] in (window.SLAB_SHORTEST, pytest.approx(52.06, abs=0.01))
+    whole, win, case = slabs
+    expected = window.SLAB_SHORTEST if case.slab.length is None else pytest.approx(52.06, abs=0.01)  # continuous / floating
+    assert win.attrs["window_shifts"] >= 3 and win.attrs["window_margin"] == expected == window.auto_margin(case)
     assert np.abs(win.contact_force.values - whole.contact_force.values).max() < 1e-3 * whole.static_load.values.max()
     x = win.line_sleeper_x.values
     under = ((x[:, None] > whole.wheel_x.values[0]) & (x[:, None] < whole.wheel_x.values[-1])).any(axis=1)
@@ -389,7 +390,9 @@ def test_the_window_never_cuts_a_piece_of_slab_off_its_supports():
         assert window._supported(windows._laid(placed), window.cut_ends(placed, windows.n, case.sleeper.count))
         moved += placed != first
     assert moved >= 5
-    assert windows.at(windows.placed(55)).track.ndof  # 55 itself: a 0.25 m piece on nothing, not positive definite
+    assert windows.placed(55) != 55 and windows.at(windows.placed(55)).track.ndof  # 55 itself: a 0.25 m piece on nothing, singular
+    for x in np.arange(0.0, 130.0, 0.65):  # the equivalent track of a defect on a windowed run: a window centred on x
+        assert windows.around(x)[0].ndof
     ballast = line(sleepers=300, values={"simulation.window": "auto"})
     ballasted = window.Windows(ballast, vehicle_model.build(ballast), np.zeros(0))
     assert all(ballasted.placed(f) == f for f in range(0, 300 - ballasted.n, 7))

@@ -320,7 +320,7 @@ def measured_profile(path: str | Path, seed: int = 0) -> Profile:
         return ConfigError(f"irregularity.file = '{path}': {problem}")
 
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark would make the first point a header
     except OSError as exc:
         raise bad(f"cannot read ({exc.strerror})") from None
     except UnicodeDecodeError:

@@ -314,9 +314,10 @@ def window_margin_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> l
         return []
     found = []
     if case.track.form == "slab":
-        found = _outside("slab_support.damping (damping ratio of the slab on it)", window.slab_damping_ratio(case), window.SLAB_LEAST_DAMPING,
-                         None, "", "below what the window's margin on slab track was measured at: the slab's waves barely decay, and the "
-                         "auto margin is that of 0.01 (docs/window.md); compare with simulation.window = 'off' or a longer margin")
+        found = _outside("slab support damping ratio", window.slab_damping_ratio(case), window.SLAB_LEAST_DAMPING, None, "",
+                         "c / (2 sqrt(k m)) of the slab on slab_support.damping, below what the window's margin on slab track was "
+                         "measured at: the slab's waves barely decay, and the auto margin is the one for 0.01 (docs/window.md); "
+                         "compare with simulation.window = 'off' or a longer margin")
     if given == "auto":
         return found
     auto = window.auto_margin(case)

@@ -109,7 +109,7 @@ def auto_margin(case: Case) -> float:
 def slab_margin(case: Case) -> float:
     """:data:`SLAB_DAMPING_LENGTHS` / (beta_s sqrt(zeta)) [m] of slab track: beta_s^4 = k / (4 EI) of the slab on its
     support, zeta = c / (2 sqrt(k m)) of its mass on that support (k, c, m per metre; zeta at least
-    :data:`SLAB_LEAST_DAMPING`). 52 m for the floating-slab preset (zeta 0.031), 15 m for the continuous slab."""
+    :data:`SLAB_LEAST_DAMPING`). 52 m for the floating-slab preset (zeta 0.031), 14 m for the continuous slab (0.10)."""
     zeta = max(slab_damping_ratio(case), SLAB_LEAST_DAMPING)
     beta = (_slab_support_per_metre(case)[0] / (4.0 * case.slab.youngs_modulus * case.slab.second_moment)) ** 0.25
     return SLAB_DAMPING_LENGTHS / (beta * math.sqrt(zeta))
@@ -223,20 +223,21 @@ class Windows:
         return self.local.model_copy(update={"slab": slab.model_copy(update={"offset": offset})})
 
     def placed(self, first: int, after: int = -1) -> int:
-        """The window's first sleeper nearest ``first`` (at it or behind it, down to ``after`` + 1; else up to two ahead)
-        whose cuts leave every slab piece resting on two supports (:func:`_supported`); ``first`` itself on any other
-        track. A window moving on from sleeper ``after`` within a shift of the line's end that finds none stays there.
+        """The window's first sleeper at ``first`` or behind it (down to ``after`` + 1, at most a shift), else up to two
+        ahead, whose cuts leave every slab piece resting on two supports (:func:`_supported`); ``first`` itself on any
+        other track. A window moving on from sleeper ``after`` within a shift of the line's end that finds none stays there.
 
         A window's end cuts the slab it crosses; a piece of it too short to reach two of its bearings and fastenings
-        half a sleeper spacing apart is a free body (its stiffness singular, on 6 m floating slabs on 1.2 m bearings a
-        cut in the last 1.8 m of a slab). Behind the wanted sleeper the window holds more track behind the wheels and,
-        until its next move, its slack of a shift ahead of them (:func:`count`).
+        half a sleeper spacing apart may be a free body (its stiffness singular: on 6 m floating slabs on 1.2 m bearings
+        a cut in the last 1.8 m of a slab is refused, of which the last 0.6 m or so are singular; the rule is on the
+        safe side). Behind the wanted sleeper the window holds more track behind the wheels and, until its next move,
+        its slack of a shift ahead of them (:func:`count`); ahead, up to two sleepers (1.3 m on Table 1) less behind.
 
         Raises:
             ConfigError: no position near ``first`` leaves the cut pieces on two supports.
         """
         last = self.case.sleeper.count - self.n
-        behind, ahead = range(first, max(after, -1), -1), range(first + 1, min(first + 2, last) + 1)
+        behind, ahead = range(first, max(after, first - SHIFT - 1, -1), -1), range(first + 1, min(first + 2, last) + 1)
         for candidate in (*behind, *ahead):
             if _supported(self._laid(candidate), cut_ends(candidate, self.n, self.case.sleeper.count)):
                 return candidate
@@ -248,7 +249,7 @@ class Windows:
     def around(self, x: float) -> tuple[track_model.Track, float]:
         """The window centred on line position ``x`` [m] and ``x`` in its coordinates."""
         s = self.case.sleeper.spacing
-        model = self.at(int(np.clip(round(x / s - self.n / 2), 0, self.case.sleeper.count - self.n)))
+        model = self.at(self.placed(int(np.clip(round(x / s - self.n / 2), 0, self.case.sleeper.count - self.n))))
         return model.track, x - model.first * s
 
 
