@@ -236,6 +236,15 @@ FORMS: dict[str, tuple[Layer, ...]] = {
 """The layers under the rail of each track.form, top down: a new layer is one function and one entry."""
 
 
+def slab_support_per_metre(case: Case) -> tuple[float, float]:
+    """The slab support's stiffness [N/m per m] and damping [N s/m per m] under a metre of slab: a bearing's over their
+    spacing, or the continuous layer's."""
+    support = case.slab_support
+    if support.kind == "discrete":
+        return support.stiffness / support.spacing, support.damping / support.spacing
+    return support.stiffness, support.damping
+
+
 def bay_chain(case: Case) -> tuple[list[float], list[float], list[bool]]:
     """One bay of the base track as a chain to the ground: (masses [kg], springs [N/m], light), spring i below mass i.
 
@@ -246,8 +255,7 @@ def bay_chain(case: Case) -> tuple[list[float], list[float], list[bool]]:
     s = case.sleeper.spacing
     masses, springs, light = [case.rail.mass_per_length * s], [case.pad.stiffness], [False]
     if case.track.form == "slab":
-        support = case.slab_support
-        per_metre = support.stiffness / support.spacing if support.kind == "discrete" else support.stiffness
+        per_metre = slab_support_per_metre(case)[0]
         return masses + [case.slab.mass_per_length * s + case.sleeper.mass], springs + [per_metre * s], light + [False]
     chain = [(case.sleeper.mass, False)]  # (mass, light) of each node below the pad, each hung on the spring before it
     if case.under_sleeper_pad is not None:

@@ -40,7 +40,7 @@ import xarray as xr
 from . import newmark
 from . import track as track_model
 from .config import Case, ConfigError
-from .layers import bay_chain, bearing_positions
+from .layers import bay_chain, bearing_positions, slab_support_per_metre
 from .outputs import Observation, Observed
 
 ABSORBING = 1.0 / 3.0
@@ -107,35 +107,30 @@ def auto_margin(case: Case) -> float:
 
 
 def slab_margin(case: Case) -> float:
-    """:data:`SLAB_DAMPING_LENGTHS` / (beta_s sqrt(zeta)) [m] of slab track: beta_s^4 = k / (4 EI) of the slab on its
-    support, zeta = c / (2 sqrt(k m)) of its mass on that support (k, c, m per metre; zeta at least
+    """:data:`SLAB_DAMPING_LENGTHS` / (beta_s sqrt(zeta)) [m] of slab track: beta_s of the slab on its support
+    (:func:`slab_wavenumber`), zeta of its mass on that support (:func:`slab_damping_ratio`, at least
     :data:`SLAB_LEAST_DAMPING`). 52 m for the floating-slab preset (zeta 0.031), 14 m for the continuous slab (0.10)."""
-    zeta = max(slab_damping_ratio(case), SLAB_LEAST_DAMPING)
-    beta = (_slab_support_per_metre(case)[0] / (4.0 * case.slab.youngs_modulus * case.slab.second_moment)) ** 0.25
-    return SLAB_DAMPING_LENGTHS / (beta * math.sqrt(zeta))
+    return SLAB_DAMPING_LENGTHS / (slab_wavenumber(case) * math.sqrt(max(slab_damping_ratio(case), SLAB_LEAST_DAMPING)))
 
 
 def slab_damping_ratio(case: Case) -> float:
     """zeta = c / (2 sqrt(k m)) of the slab's mass per metre m [kg/m] on its support's k [N/m per m] and c [N s/m per m]."""
-    k, c = _slab_support_per_metre(case)
+    k, c = slab_support_per_metre(case)
     return c / (2.0 * math.sqrt(k * case.slab.mass_per_length))
 
 
-def _slab_support_per_metre(case: Case) -> tuple[float, float]:
-    """The slab support's stiffness [N/m per m] and damping [N s/m per m]: a bearing's over their spacing, or the layer's."""
-    support = case.slab_support
-    per_metre = 1.0 / support.spacing if support.kind == "discrete" else 1.0
-    return support.stiffness * per_metre, support.damping * per_metre
+def slab_wavenumber(case: Case) -> float:
+    """beta_s [1/m] of the slab on its own support: beta_s^4 = k / (4 EI), k [N/m per m] under a metre of slab."""
+    return (slab_support_per_metre(case)[0] / (4.0 * case.slab.youngs_modulus * case.slab.second_moment)) ** 0.25
 
 
 def decay_wavenumber(case: Case) -> float:
     """beta [1/m] of the track's static deflection, the slowest of the rail on all its supports in series and, on slab
-    track, the slab on its own support: beta^4 = k / (4 EI), k the foundation modulus under the beam [N/m per m]."""
+    track, the slab on its own support (:func:`slab_wavenumber`): beta^4 = k / (4 EI), k the foundation modulus under the
+    beam [N/m per m]."""
     _, springs, _ = bay_chain(case)
-    beams = [(1.0 / sum(1.0 / np.asarray(springs)) / case.sleeper.spacing, case.rail.youngs_modulus * case.rail.second_moment)]
-    if case.track.form == "slab":
-        beams.append((springs[-1] / case.sleeper.spacing, case.slab.youngs_modulus * case.slab.second_moment))
-    return min((k / (4.0 * EI)) ** 0.25 for k, EI in beams)
+    rail = (1.0 / sum(1.0 / np.asarray(springs)) / case.sleeper.spacing / (4.0 * case.rail.youngs_modulus * case.rail.second_moment)) ** 0.25
+    return min(rail, slab_wavenumber(case)) if case.track.form == "slab" else rail
 
 
 @dataclass(frozen=True)
@@ -395,13 +390,11 @@ class Recording:
         grounded = np.flatnonzero(np.isin(nearest, inner))
         rows, support = observation.slices, _support(model.track)
         line = model.first + inner
-        self._rows = {"line_sleeper_deflection_max": rows[f"{support}_displacement"], "line_sleeper_acceleration_max": rows[f"{support}_acceleration"],
-                      "line_rail_acceleration_max": rows["rail_acceleration"], "line_ground_force_max": rows["ground_force"]}
-        self._reduced = {
-            "line_sleeper_deflection_max": (inner, model.rest[_support_dofs(model.track)][inner], False, line),
-            "line_sleeper_acceleration_max": (inner, 0.0, True, line),
-            "line_rail_acceleration_max": (inner + len(points), 0.0, True, line),
-            "line_ground_force_max": (grounded, 0.0, False, model.first + nearest[grounded]),
+        self._reduced = {  # name: (the output's rows, the picked among them, rest, |.|, line sleepers)
+            "line_sleeper_deflection_max": (rows[f"{support}_displacement"], inner, model.rest[_support_dofs(model.track)][inner], False, line),
+            "line_sleeper_acceleration_max": (rows[f"{support}_acceleration"], inner, 0.0, True, line),
+            "line_rail_acceleration_max": (rows["rail_acceleration"], inner + len(points), 0.0, True, line),
+            "line_ground_force_max": (rows["ground_force"], grounded, 0.0, False, model.first + nearest[grounded]),
         }
 
     def reserve(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -422,10 +415,10 @@ class Recording:
             if name.startswith("rail_"):
                 kept[:, target][:, self._outside] = np.nan
         self.inner.commit(rows)
-        for name, (columns, rest, absolute, index) in self._reduced.items():
+        for name, (output_rows, columns, rest, absolute, index) in self._reduced.items():
             # the block's extremes over the output's rows first (a view), then the sleepers picked: rounding is
             # monotonic, so max(v - rest) is max(v) - rest and max |v| is max(max v, -min v), to the bit
-            output = values[:, self._rows[name]]
+            output = values[:, output_rows]
             top = output.max(axis=0)[columns] - rest
             np.maximum.at(self.line[name], index, np.maximum(top, -output.min(axis=0)[columns]) if absolute else top)
 
