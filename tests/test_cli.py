@@ -330,6 +330,66 @@ def test_version_help_quiet_verbose_and_python_m(run_file, short_track, tmp_path
     assert done.returncode == 0 and done.stdout.strip() == f"railvib {version('railvib')}"
 
 
+WITHOUT_DISTRIBUTED = """
+import sys
+import numpy as np
+import xarray as xr
+from railvib import cli, resultfile
+ds = xr.Dataset({{"contact_force": (("time", "wheel"), np.linspace(0.0, 1e5, 40).reshape(20, 2))}}, coords={{"time": np.arange(20.0)}})
+{before}
+cli.write_results(ds, sys.argv[1])
+print("distributed" in sys.modules, sys.modules.get("distributed", 1) is None)
+import distributed
+print(float(resultfile.read(sys.argv[1]).contact_force.max()))
+"""
+
+
+@pytest.mark.parametrize("before", ["", "import distributed"])
+def test_the_cli_writes_without_importing_dask_distributed_and_leaves_it_importable(tmp_path, before):
+    """xarray's write imports dask's distributed scheduler only to ask whether a Client exists; none can before it is
+    imported, so the CLI's fresh process writes without importing it (0.3-0.4 s), can import it afterwards, and writes
+    the same file whether or not it was imported first."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", WITHOUT_DISTRIBUTED.format(before=before), str(tmp_path / "r.nc")],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    imported, blocked = done.stdout.split()[:2]
+    assert imported == str(bool(before)) and blocked == "False"
+    assert float(done.stdout.split()[2]) == 1e5
+
+
+def test_the_entry_point_freezes_the_heap_on_every_exit(tmp_path):
+    """main() leaves the objects alive at its end out of the exit's garbage collections (gc.freeze), after a command
+    and after an error alike: the collections would walk NumPy's, xarray's, dask's and numba's objects for 0.4 s."""
+    import subprocess
+    import sys
+
+    script = ("import atexit, gc, sys\natexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))\n"
+              "sys.argv = ['railvib', *sys.argv[1:]]\nfrom railvib.cli import main\nmain()\n")
+    for argv, code in ((["examples"], 0), (["summary", str(tmp_path / "none.nc")], 2)):
+        done = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True)
+        assert done.returncode == code and done.stdout.strip().endswith("frozen True"), (done.stdout, done.stderr)
+
+
+def test_imports_in_background_load_a_module_and_pass_over_a_missing_one():
+    """The write's imports run in a daemon thread during the steps: a module is imported there; one that cannot be
+    imported stops the thread quietly (the write's own import then reports it), and nothing is raised in the caller."""
+    import sys
+    import threading
+
+    from railvib.cli import _import_in_background
+
+    sys.modules.pop("colorsys", None)
+    _import_in_background(("no_such_module_of_railvib", "json"))
+    _import_in_background(("colorsys",))
+    for thread in threading.enumerate():
+        if thread.name == "railvib-imports":
+            thread.join(10)
+    assert "colorsys" in sys.modules and "no_such_module_of_railvib" not in sys.modules
+
+
 def test_sweep_whose_runs_all_fail_exits_non_zero_and_says_so(tmp_path):
     """Every run invalid: status 1, one line with the count and the first error, no indices written."""
     from railvib.config import dump_toml, parse_config

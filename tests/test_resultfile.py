@@ -59,6 +59,23 @@ def test_read_back_within_the_resolution_and_everything_else_identical(results, 
         np.testing.assert_equal(back.attrs[key], value, err_msg=key)
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_history_with_a_non_finite_value_is_packed_on_its_finite_peak(results, tmp_path, bad):
+    """The packing step comes from max |x| over the finite values, whatever else a history holds (a run stopped at a
+    non-finite step); its finite values read back within 2^-19 of that peak, the non-finite one as the fill (NaN), an
+    infinity too (cast to int32 it would be undefined), and the Dataset written is left as it was."""
+    ds = results.copy(deep=True)
+    x = ds["contact_force"].values
+    x[5, 1] = bad
+    back = resultfile.read(resultfile.write(ds, tmp_path / "r.nc"))["contact_force"].values
+    assert np.array_equal(ds["contact_force"].values, x, equal_nan=True)
+    assert resultfile.read(tmp_path / "r.nc")["contact_force"].attrs == results["contact_force"].attrs
+    finite = np.isfinite(x)
+    peak = np.abs(x[finite]).max()
+    assert np.isnan(back[5, 1]) and np.isfinite(back[finite]).all()
+    assert np.abs(back[finite] - x[finite]).max() <= 2.0**-19 * peak
+
+
 def test_unpacked_file_and_a_rewritten_file_keep_every_value(results, tmp_path):
     """pack=False stores every value as computed; writing a read file again changes no value (packed values are exact
     multiples of their power-of-two step)."""

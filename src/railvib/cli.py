@@ -6,6 +6,7 @@ stderr and exit status 2, never a traceback.
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 from collections.abc import Iterator
@@ -131,10 +132,32 @@ def write_results(ds, out: Path) -> float:
 
     start = time.perf_counter()
     try:
-        resultfile.write(ds, out)
+        with _without_distributed():
+            resultfile.write(ds, out)
     except resultfile.FileError as exc:
         fail(str(exc))
     return time.perf_counter() - start
+
+
+@contextmanager
+def _without_distributed() -> Iterator[None]:
+    """Dask's distributed scheduler unimportable in the block, if nothing has imported it yet.
+
+    xarray's ``to_netcdf`` asks dask whether a distributed Client schedules the write, by importing ``distributed``
+    (with tornado, msgpack and click: 0.3-0.4 s of a cold run on a slow machine). No Client can exist before that
+    module is imported, so the answer is the same without it: no Client, the same lock, the same file. Only for the
+    CLI's own process, which makes no Client after: dask remembers that it found no ``distributed`` (``dask.base``),
+    which a library user's later Client would trip over.
+    """
+    if "distributed" in sys.modules:
+        yield
+        return
+    sys.modules["distributed"] = None  # an import of it raises ImportError, which xarray takes as "not installed"
+    try:
+        yield
+    finally:
+        if "distributed" in sys.modules and sys.modules["distributed"] is None:
+            del sys.modules["distributed"]
 
 
 def load_case(path: Path) -> Case:
@@ -299,6 +322,27 @@ def run(
             typer.echo(f"  {c.name:34s} {c.coarse:12.6g} -> {c.fine:12.6g}  change {c.difference:+.4g}{relative}")
 
 
+WRITE_IMPORTS = ("dask.array", "h5netcdf")
+"""What xarray imports to build and write a Dataset when dask is installed, though a run has no dask arrays (its
+duck-array check and its scheduler lookup): about a second of a cold ``railvib run`` on a slow machine. :func:`_run_and_write`
+imports them in a thread from the first block of steps on, while the compiled kernel runs without the GIL."""
+
+
+def _import_in_background(modules: tuple[str, ...]) -> None:
+    """Import ``modules`` in a daemon thread; a failure is left for the import that needs the module to report."""
+    import importlib
+    import threading
+
+    def load() -> None:
+        for name in modules:
+            try:
+                importlib.import_module(name)
+            except Exception:
+                return
+
+    threading.Thread(target=load, name="railvib-imports", daemon=True).start()
+
+
 def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spool: bool | None = None, ctx: typer.Context | None = None):
     """Run the case with a progress bar, write its results to ``out`` and print what the run did; the Dataset.
 
@@ -330,7 +374,13 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
         with Progress(*columns, transient=True, disable=VERBOSITY["level"] == 0) as bar:
             task = bar.add_task(f"{case.simulation.solver} solver", total=None, t=0.0, rate=0.0)
 
+            importing = False
+
             def progress(done: int, total: int) -> None:
+                nonlocal importing
+                if not importing:
+                    importing = True
+                    _import_in_background(WRITE_IMPORTS)
                 bar.update(task, completed=done, total=total, t=done * dt, rate=done / max(time.perf_counter() - start, 1e-9))
 
             try:
@@ -516,6 +566,16 @@ from . import cli_decay, cli_forms, cli_results, cli_route  # noqa: E402,F401  (
 def main() -> None:
     """Console entry point: usage errors (a missing argument, a bad option value) become one
     'error:' line and status 2, like configuration errors."""
+    try:
+        _command()
+    finally:
+        # what is alive now lives until the exit, where the interpreter's last collections would walk every object of
+        # NumPy, pandas, xarray, dask and numba for nothing: 0.4-0.55 s of a run's process on a slow machine
+        gc.freeze()
+
+
+def _command() -> None:
+    """:func:`main` without the exit's collections."""
     try:
         code = app(standalone_mode=False)
     except ConfigError as exc:

@@ -608,7 +608,7 @@ def _finish_step(model, state, r_s, r_v):
     return finite
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def run_block(first_step, model, state, cache, kin, every, buffer, iterations):
     """Advance ``len(kin.dofs)`` steps of FastSolver.step from step ``first_step``, recording every ``every``-th.
 
@@ -621,7 +621,8 @@ def run_block(first_step, model, state, cache, kin, every, buffer, iterations):
 
     Returns (status, step, column solves, rows recorded, last |dR|); status is
     OK, DIVERGED (state advanced to the non-finite step), NEWTON or WIDER (state
-    left at the step before).
+    left at the step before). It runs without the GIL, so that the CLI's imports for
+    writing the results go on beside it (``railvib.cli.WRITE_IMPORTS``).
     """
     c, law, ve = model.coef, model.contacts, model.vehicle
     R, F = state.R, state.F

@@ -132,7 +132,12 @@ def _held_signals() -> Iterator[list[int]]:
 def encoding(ds: xr.Dataset, pack: bool = True) -> dict[str, dict]:
     """The h5netcdf encoding of every variable: text as char arrays, numbers with :data:`COMPRESSION`, and with
     ``pack`` each float (time, k) history (but ``wheel_x``) as CF-packed int32 (``scale_factor``, module docstring)."""
-    out = {}
+    return _encoding(ds, pack)[0]
+
+
+def _encoding(ds: xr.Dataset, pack: bool) -> tuple[dict[str, dict], list[str]]:
+    """(:func:`encoding`, the packed histories that hold a non-finite value)."""
+    out, unfinite = {}, []
     for name, v in ds.variables.items():
         if v.dtype.kind in "OU" and v.size:
             out[name] = {"dtype": "S1"}  # names as char arrays: CF checkers do not take netCDF-4 variable-length strings
@@ -141,15 +146,21 @@ def encoding(ds: xr.Dataset, pack: bool = True) -> dict[str, dict]:
             continue
         out[name] = dict(COMPRESSION)
         if pack and v.dims[:1] == ("time",) and v.ndim == 2 and v.dtype.kind == "f" and name != "wheel_x":
-            peak = _peak(v.data)
+            peak, finite = _peak(v.data)
+            if not finite:
+                unfinite.append(name)
             step = 2.0 ** (np.ceil(np.log2(peak)) - RESOLUTION_BITS) if peak > 0 else 1.0
             out[name] |= {"dtype": "int32", "scale_factor": step, "_FillValue": _FILL, "chunksizes": (min(CHUNK_STEPS, v.shape[0]), 1)}
-    return out
+    return out, unfinite
 
 
-def _peak(x) -> float:
-    """max |x| over the finite values (0 if none); of a dask array (a spooled run) chunk by chunk, without loading it."""
-    return float(np.where(np.isfinite(x), np.abs(x), 0.0).max())
+def _peak(x) -> tuple[float, bool]:
+    """(max |x| over the finite values, 0 if none; whether every value is finite), of a dask array (a spooled run)
+    chunk by chunk, without loading it: one pass where every value is finite (a run that finished)."""
+    peak = float(np.abs(x).max())
+    if np.isfinite(peak):
+        return peak, True
+    return float(np.where(np.isfinite(x), np.abs(x), 0.0).max()), False
 
 
 def write(ds: xr.Dataset, path: str | Path, pack: bool = True) -> Path:
@@ -165,8 +176,11 @@ def write(ds: xr.Dataset, path: str | Path, pack: bool = True) -> Path:
     Raises:
         FileError: the path cannot be written.
     """
+    packing, unfinite = _encoding(ds, pack)
+    # +-inf stored as the fill, like NaN: an infinite float cast to int32 is undefined (x86 gives the fill, aarch64 2^31 - 1)
+    ds = ds.assign({name: ds[name].where(np.isfinite(ds[name])) for name in unfinite})
     with replacing(path) as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding(ds, pack))
+        ds.to_netcdf(tmp, engine="h5netcdf", encoding=packing)
     return Path(path)
 
 
