@@ -412,6 +412,28 @@ def test_a_line_where_no_window_can_rest_its_cut_slab_pieces_is_refused_in_one_l
     assert windows.placed(69, after=63) == 63  # a move within a shift of the line's end: the window stays
 
 
+def test_a_run_whose_window_cannot_move_mid_line_is_refused_before_its_first_step(monkeypatch):
+    """Every window position of a run is chosen before it starts (window.schedule): a move with no sound position,
+    however far along the line, is a ConfigError before any step is computed, not after the steps up to it."""
+    case = line(sleepers=110, start=45.0, end=62.0, points=()).replace(AUTO)
+    placed = window.Windows.placed
+
+    def none_after_the_second_move(self, first, after=-1):
+        if after >= 0 and first > self.start.first + window.SHIFT:
+            raise ConfigError(f"no window near line sleeper {first}")
+        return placed(self, first, after)
+
+    monkeypatch.setattr(window.Windows, "placed", none_after_the_second_move)
+    stepped = []
+    with pytest.raises(ConfigError, match="no window near line sleeper"):
+        interaction.simulate(case, progress=lambda done, total: stepped.append(done))
+    assert stepped == []
+    windows = window.Windows(case, vehicle_model.build(case), np.zeros(0))
+    monkeypatch.setattr(window.Windows, "placed", placed)
+    plan = window.schedule(windows, 5000)
+    assert sum(k for k, _ in plan) == 5000 and [f for _, f in plan] == [windows.start.first + i * window.SHIFT for i in range(len(plan))]
+
+
 def test_a_window_that_cannot_move_near_the_lines_end_stays_and_the_run_goes_on(monkeypatch):
     """Were no sound position left within a shift of the line's end, the window stays where it is for the rest of the run
     (its front within a shift of the line's end): the contact forces stay within 1e-3 of the static load of the whole line's."""

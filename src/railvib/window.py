@@ -488,28 +488,35 @@ def travel(windows: Windows, solver: newmark.Integrator, inner, steps: int, make
     return solver, line
 
 
-def _run(solver: newmark.Integrator, windows: Windows, sink: Recording, steps: int, make_solver, progress=None) -> newmark.Integrator:
-    """Advance ``steps`` steps, moving the window by :data:`SHIFT` sleepers whenever the last wheel has gone that far
-    beyond ``margin`` from its start; ``make_solver(problem, state)`` builds the solver of a window whose contents
-    differ."""
-    case, model, points = windows.case, windows.start, windows.points
+def schedule(windows: Windows, steps: int) -> list[tuple[int, int]]:
+    """[(steps, first line sleeper)] of each window of a run of ``steps`` steps, in order: the window moves by
+    :data:`SHIFT` sleepers (:meth:`Windows.placed`) whenever the last wheel has gone that far beyond ``margin`` from its
+    start, so every position is chosen, and a line where none is sound refused (ConfigError), before the first step.
+    A window that cannot move within a shift of the line's end runs the rest of the steps where it is."""
+    case = windows.case
     s, V, dt = case.sleeper.spacing, case.simulation.speed, case.simulation.time_step
     last = case.simulation.start_position - windows.vehicle.wheel_offset[-1]
     m, line = margin(case), case.sleeper.count
-    done, stuck = 0, False
+    first, done, stuck, plan = windows.start.first, 0, False, []
     while done < steps:
-        movable = model.first + windows.n < line and not stuck
-        due = (model.first + SHIFT) * s + m - last - V * dt * done
+        movable = first + windows.n < line and not stuck
+        due = (first + SHIFT) * s + m - last - V * dt * done
         k = steps - done if not movable else int(np.clip(math.ceil(due / (V * dt)), 1, steps - done))
-        start = done
-        # every step goes to the sink (the inner recording decimates, as in a whole-line run)
-        solver.run(k, 1, sink, None if progress is None else (lambda d, _total: progress(start + d, steps)))
+        plan.append((k, first))
         done += k
         if done < steps and movable:
-            first = windows.placed(min(model.first + SHIFT, line - windows.n), after=model.first)
-            if first == model.first:  # no sound position ahead, within a shift of the line's end: the window stays
-                stuck = True
-                continue
+            ahead = windows.placed(min(first + SHIFT, line - windows.n), after=first)
+            stuck, first = ahead == first, ahead
+    return plan
+
+
+def _run(solver: newmark.Integrator, windows: Windows, sink: Recording, steps: int, make_solver, progress=None) -> newmark.Integrator:
+    """Advance ``steps`` steps on the windows of :func:`schedule`; ``make_solver(problem, state)`` builds the solver of a
+    window whose contents differ."""
+    model, points, s = windows.start, windows.points, windows.case.sleeper.spacing
+    done = 0
+    for k, first in schedule(windows, steps):
+        if first != model.first:
             new = windows.at(first)
             carry(model, new, s, solver.state)
             problem = moved(solver.problem, model, new, s)
@@ -521,4 +528,8 @@ def _run(solver: newmark.Integrator, windows: Windows, sink: Recording, steps: i
                 solver = fresh
             model, windows.shifts = new, windows.shifts + 1
             sink.window(model, *observation(model, windows.vehicle, points, s), points, s)
+        start = done
+        # every step goes to the sink (the inner recording decimates, as in a whole-line run)
+        solver.run(k, 1, sink, None if progress is None else (lambda d, _total: progress(start + d, steps)))
+        done += k
     return solver
