@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from railvib import beam
 
@@ -101,3 +103,25 @@ def test_slope_functions_are_the_derivative_of_the_displacement_interpolation():
     h = 1e-6
     fd = (beam.shape_functions(xi + h, L, p)[0] - beam.shape_functions(xi - h, L, p)[0]) / (2 * h * L)
     np.testing.assert_allclose(beam.slope_functions(xi, L, p), fd, rtol=1e-6, atol=1e-6)
+
+
+def _stiffness_as_written(s: beam.Section, L: float) -> np.ndarray:
+    """Friedman & Kosmatka's matrix term by term in Python floats, one element at a time."""
+    p = 12.0 * s.EI / (s.kGA * L**2)
+    k = s.EI / (L**3 * (1.0 + p))
+    return k * np.array([[12.0, 6.0 * L, -12.0, 6.0 * L], [6.0 * L, (4.0 + p) * L**2, -6.0 * L, (2.0 - p) * L**2],
+                         [-12.0, -6.0 * L, 12.0, -6.0 * L], [6.0 * L, (2.0 - p) * L**2, -6.0 * L, (4.0 + p) * L**2]])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(1e5, 1e9), st.floats(1e7, 1e11), st.floats(0.01, 5.0)), min_size=1, max_size=40))
+def test_element_matrices_at_once_are_those_of_each_element_to_the_bit(elements):
+    """stiffnesses and lumped_masses, vectorised over the elements of a beam (each its own section and length), give
+    every element's matrix as the scalar formulas do, bit for bit: assembled tracks keep their matrices exactly."""
+    sections = [beam.Section(EI=ei, kGA=kga, rhoA=60.0 * L, rhoI=0.2 * L) for ei, kga, L in elements]
+    lengths = np.array([L for *_, L in elements])
+    K = beam.stiffnesses(sections, lengths)
+    M = beam.lumped_masses(sections, lengths)
+    for e, (s, L) in enumerate(zip(sections, lengths.tolist())):
+        assert K[e].tobytes() == _stiffness_as_written(s, L).tobytes()
+        assert M[e].tobytes() == np.diag([0.5 * s.rhoA * L, 0.5 * s.rhoI * L] * 2).tobytes()

@@ -249,11 +249,11 @@ def assemble(parts: Parts) -> Assembled:
         edofs = _element_dofs(b, dofs, rotations)
         x = x_of[b.nodes]
         lengths = x[b.first + 1] - x[b.first]
-        mass = beam.lumped_mass if b.mass_matrix == "lumped" else beam.consistent_mass
-        Ke = np.array([beam.stiffness(s, L) for s, L in zip(b.sections, lengths)])
+        masses = beam.lumped_masses if b.mass_matrix == "lumped" else beam.consistent_masses
+        Ke = beam.stiffnesses(b.sections, lengths)
         K = K + blocks(n, edofs, Ke)
         K_loss = K_loss + blocks(n, edofs, b.loss_factor[:, None, None] * Ke)
-        M = M + blocks(n, edofs, np.array([mass(s, L) for s, L in zip(b.sections, lengths)]))
+        M = M + blocks(n, edofs, masses(b.sections, lengths))
         if np.any(b.foundation_stiffness) or np.any(b.foundation_damping):
             Kf = blocks(n, edofs, np.array([_foundation(s, L, k) for s, L, k in zip(b.sections, lengths, b.foundation_stiffness)]))
             Cf = blocks(n, edofs, np.array([_foundation(s, L, c) for s, L, c in zip(b.sections, lengths, b.foundation_damping)]))

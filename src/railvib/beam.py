@@ -12,6 +12,8 @@ positive downward and theta = dw/dx for Phi = 0.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,17 +44,22 @@ class Section:
 
 def stiffness(section: Section, length: float) -> np.ndarray:
     """Exact 4x4 Timoshenko element stiffness matrix [N/m, N, N m]."""
-    L = length
-    p = section.phi(L)
-    k = section.EI / (L**3 * (1.0 + p))
-    return k * np.array(
-        [
-            [12.0, 6.0 * L, -12.0, 6.0 * L],
-            [6.0 * L, (4.0 + p) * L**2, -6.0 * L, (2.0 - p) * L**2],
-            [-12.0, -6.0 * L, 12.0, -6.0 * L],
-            [6.0 * L, (2.0 - p) * L**2, -6.0 * L, (4.0 + p) * L**2],
-        ]
-    )
+    return stiffnesses((section,), np.array([length], dtype=float))[0]
+
+
+def stiffnesses(sections: Sequence[Section], lengths: np.ndarray) -> np.ndarray:
+    """:func:`stiffness` of each element (its section, its length [m]) at once, shape (e, 4, 4).
+
+    The powers of L are C's ``pow`` (as Python's and NumPy's scalar ``**``): NumPy's vectorised power rounds some
+    of them differently, and assembled tracks keep their matrices to the bit."""
+    L = np.asarray(lengths, dtype=float)
+    EI, kGA = (np.array([getattr(s, name) for s in sections], dtype=float) for name in ("EI", "kGA"))
+    L2, L3 = (np.array([math.pow(x, n) for x in L.tolist()]).reshape(L.shape) for n in (2.0, 3.0))
+    p = 12.0 * EI / (kGA * L2)
+    k = EI / (L3 * (1.0 + p))
+    a, b, c, twelve = 6.0 * L, (4.0 + p) * L2, (2.0 - p) * L2, np.full(L.shape, 12.0)
+    K = np.stack([np.stack(row, axis=-1) for row in ([twelve, a, -twelve, a], [a, b, -a, c], [-twelve, -a, twelve, -a], [a, c, -a, b])], axis=-2)
+    return k[:, None, None] * K
 
 
 def _columns(*values: np.ndarray | float) -> list[np.ndarray]:
@@ -120,5 +127,19 @@ def consistent_mass(section: Section, length: float) -> np.ndarray:
 
 def lumped_mass(section: Section, length: float) -> np.ndarray:
     """Diagonal 4x4 mass: half the element's mass and rotary inertia at each node (the paper's Eq. (4))."""
-    m, j = 0.5 * section.rhoA * length, 0.5 * section.rhoI * length
-    return np.diag([m, j, m, j])
+    return lumped_masses((section,), np.array([length], dtype=float))[0]
+
+
+def lumped_masses(sections: Sequence[Section], lengths: np.ndarray) -> np.ndarray:
+    """:func:`lumped_mass` of each element at once, shape (e, 4, 4)."""
+    L = np.asarray(lengths, dtype=float)
+    rhoA, rhoI = (np.array([getattr(s, name) for s in sections], dtype=float) for name in ("rhoA", "rhoI"))
+    m, j = 0.5 * rhoA * L, 0.5 * rhoI * L
+    out = np.zeros((len(L), 4, 4))
+    out[:, 0, 0], out[:, 1, 1], out[:, 2, 2], out[:, 3, 3] = m, j, m, j
+    return out
+
+
+def consistent_masses(sections: Sequence[Section], lengths: np.ndarray) -> np.ndarray:
+    """:func:`consistent_mass` of each element, shape (e, 4, 4)."""
+    return np.array([consistent_mass(s, L) for s, L in zip(sections, lengths)]).reshape(-1, 4, 4)
