@@ -373,6 +373,21 @@ def test_the_entry_point_freezes_the_heap_on_every_exit(tmp_path):
         assert done.returncode == code and done.stdout.strip().endswith("frozen True"), (done.stdout, done.stderr)
 
 
+def test_the_cli_and_a_runs_set_up_do_not_import_xarray():
+    """xarray and pandas (0.44 s of a cold start) wait for a run's results: importing the CLI, building a case's model
+    and its solver and its first block of steps import neither, so the thread of cli.WRITE_IMPORTS can import them
+    beside the steps."""
+    import subprocess
+    import sys
+
+    script = ("import sys\nfrom railvib import cli, interaction, presets\nseen = []\n"
+              "case = presets.load('case1').replace({'simulation.end_position': 23.0})\n"
+              "interaction.simulate(case, progress=lambda done, total: seen or seen.append(sorted(\n"
+              "    m for m in ('xarray', 'pandas', 'dask') if m in sys.modules)))\nprint(seen[0])\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", (done.stdout, done.stderr)
+
+
 def test_imports_in_background_load_a_module_and_pass_over_a_missing_one():
     """The write's imports run in a daemon thread during the steps: a module is imported there; one that cannot be
     imported stops the thread quietly (the write's own import then reports it), and nothing is raised in the caller."""

@@ -22,11 +22,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import xarray as xr
 
 from . import post
 from . import track as track_model
 from .config import Case
+from .lazy import xr
 from .receptance import SupportComparison, pinned_pinned, receptance
 
 RAIL_PEAKS = (50.0, 100.0)

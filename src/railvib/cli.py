@@ -322,10 +322,11 @@ def run(
             typer.echo(f"  {c.name:34s} {c.coarse:12.6g} -> {c.fine:12.6g}  change {c.difference:+.4g}{relative}")
 
 
-WRITE_IMPORTS = ("dask.array", "h5netcdf")
-"""What xarray imports to build and write a Dataset when dask is installed, though a run has no dask arrays (its
-duck-array check and its scheduler lookup): about a second of a cold ``railvib run`` on a slow machine. :func:`_run_and_write`
-imports them in a thread from the first block of steps on, while the compiled kernel runs without the GIL."""
+WRITE_IMPORTS = ("xarray", "dask.array", "h5netcdf")
+"""What building and writing a run's Dataset imports and its steps do not: xarray with pandas (:mod:`railvib.lazy`), and
+what xarray imports when dask is installed, though a run has no dask arrays (its duck-array check), and h5netcdf: about
+a second of a cold ``railvib run`` on a slow machine. :func:`_run_and_write` imports them in a thread from the first
+block of steps on, while the compiled kernel runs without the GIL."""
 
 
 def _import_in_background(modules: tuple[str, ...]) -> None:

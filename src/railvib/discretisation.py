@@ -19,10 +19,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import xarray as xr
-
 from . import post
 from .config import Case
+from .lazy import xr
 from .track_config import Mesh
 
 REFINEMENT = 2

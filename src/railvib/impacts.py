@@ -27,12 +27,12 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import xarray as xr
 
 from . import rail_defects
 from . import track as track_model
 from . import vehicle as vehicle_model
 from .config import Case
+from .lazy import xr
 from .receptance import harmonic_response
 
 P1_WINDOW = 1e-3

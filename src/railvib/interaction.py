@@ -8,13 +8,13 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import xarray as xr
 
 from . import estimate, impacts, irregularity, newmark, outputs, plausibility, rail_defects, results, solvers, window
 from . import track as track_model
 from . import vehicle as vehicle_model
 from .config import Case, ConfigError, dump_toml
 from .contact import static_compression
+from .lazy import xr
 from .outputs import Observation, Observed
 
 

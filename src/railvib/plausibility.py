@@ -18,12 +18,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import xarray as xr
 
 from . import contact, irregularity, newmark, post
 from . import track as track_model
 from . import vehicle as vehicle_model
 from .config import AAR, Case, ConfigError, Measured
+from .lazy import xr
 from .track_config import ZONE_FIELDS
 from .receptance import guide_frequencies
 

@@ -21,9 +21,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import xarray as xr
 
 from . import octave
+from .lazy import xr
 
 DAF_WINDOW = 2.3
 """Window length of Eq. (13) as a distance travelled [m]: just over three 0.65 m sleeper bays."""

@@ -33,7 +33,8 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
+
+from .lazy import xr
 
 COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
 """HDF5 filters of every variable: deflate level 1 (higher levels gain < 2 % here and write slower) after byte shuffling."""

@@ -18,8 +18,8 @@ from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
+from .lazy import xr
 from .outputs import DIMENSIONS, OUTPUTS, TOTALS, Observation, Observed
 from .spool import Memory, Spool
 

@@ -18,8 +18,8 @@ segment's sleepers. Pure functions; nothing here prints.
 from __future__ import annotations
 
 import numpy as np
-import xarray as xr
 
+from .lazy import xr
 from .post import largest, smallest
 
 SEGMENT = 10.0

@@ -19,7 +19,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from . import plots, presets
 from . import track as track_model
@@ -30,6 +29,7 @@ from .claims import (
 )  # fmt: skip
 from .config import Case, parse_config
 from .demo import RECEPTANCE_FIGURES, WHERE, receptance_title, with_sleepers
+from .lazy import xr
 from .receptance import compare_supports
 from .interaction import simulate
 

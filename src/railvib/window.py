@@ -35,12 +35,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
-import xarray as xr
 
 from . import newmark
 from . import track as track_model
 from .config import Case, ConfigError
 from .layers import bay_chain, bearing_positions, slab_support_per_metre
+from .lazy import xr
 from .outputs import Observation, Observed
 
 ABSORBING = 1.0 / 3.0

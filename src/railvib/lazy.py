@@ -1,0 +1,23 @@
+"""Modules imported at their first use, not when railvib is: ``from .lazy import xr``.
+
+xarray (with pandas: 0.44 s of a cold ``railvib run`` on a slow machine) is needed only once a run's results are
+built. Imported lazily, it can be imported in a thread while the compiled steps run (``railvib.cli.WRITE_IMPORTS``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+
+class Lazy(ModuleType):
+    """A stand-in for the module ``name``, imported at the first attribute asked of it."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+
+    def __getattr__(self, attribute: str):
+        return getattr(importlib.import_module(self.__name__), attribute)
+
+
+xr = Lazy("xarray")
