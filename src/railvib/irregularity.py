@@ -100,17 +100,21 @@ class Comb:
     def along(self, origins: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Elevation [m] and slope [m/m] at ``origins[j] + offsets[k]``, each (len(offsets), len(origins)).
 
-        The phase splits, exp(i w (a + d)) = exp(i w d) exp(i w a): one table of exp(i w d) shared
-        by every origin and a matrix product, instead of a sum per point. Many wheels over short
-        blocks of steps (a long train on a travelling window) cost a fraction of their sums one by one.
+        The phase splits, exp(i w (a + d)) = exp(i w d) exp(i w a): one table of cos(w d) and
+        sin(w d) shared by every origin and matrix products, instead of a sum per point. Many wheels
+        over short blocks of steps (a long train on a travelling window) cost a fraction of their
+        sums one by one. Only the real part is formed, Re(o e^(i w d)) = Re(o) cos(w d) - Im(o) sin(w d):
+        two real products, half the work of the complex one.
         """
         w, n = self.wavenumbers, len(origins)
         own = self.coefficients[:, None] * np.exp(1j * np.multiply.outer(w, origins))
         own = np.concatenate([own, 1j * w[:, None] * own], axis=1)
+        re, im = np.ascontiguousarray(own.real), np.ascontiguousarray(own.imag)
         both = np.empty((len(offsets), 2 * n))
-        rows = max(1, _CHUNK // max(1, w.size // 16))  # the shared table: at most ~16 _CHUNK complex numbers
+        rows = max(1, _CHUNK // max(1, w.size // 16))  # the shared tables: at most ~16 _CHUNK numbers each
         for i in range(0, len(offsets), rows):
-            both[i : i + rows] = (np.exp(1j * np.multiply.outer(offsets[i : i + rows], w)) @ own).real
+            phase = np.multiply.outer(offsets[i : i + rows], w)
+            both[i : i + rows] = np.cos(phase) @ re - np.sin(phase) @ im
         return both[:, :n], both[:, n:]
 
 
