@@ -117,12 +117,12 @@ def main(length: float) -> None:
     for n, r in rows.items():
         print(f"    window on {n:5d} sleepers:         {us(r['per_step'])}  ({r['per_step'] / whole['per_step']:.2f} x the whole 100-sleeper line)")
 
-    print(f"\n(b) Trains running {TRAVEL:g} m on the window of a 3400-sleeper line")
+    print(f"\n(b) Trains running {TRAVEL:g} m on the window of a 3400-sleeper line, per step (best of 3)")
     car = best(on_line(case1, 3400, 1, start=400.0))
     trains = {}
     for cars in (8, 12):
         train_case = on_line(case1, 3400, cars, start=400.0)
-        trains[cars] = train = best(train_case, 2) | window_floor(train_case)
+        trains[cars] = train = best(train_case, 3) | window_floor(train_case)
         print(f"    {cars:2d} cars, {4 * cars} wheels: window of {train['sleepers']} sleepers, {train['ndof']} DOFs; per step {us(train['per_step'])} "
               f"= {train['per_step'] / train['floor']:.2f} floors (one back-substitution inside numba {us(train['floor']).strip()}; "
               f"{train['mean_iterations']:.2f} iterations/step, {train['column_solves'] / train['steps']:.2f} column solves/step); "

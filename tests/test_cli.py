@@ -388,21 +388,26 @@ def test_the_cli_and_a_runs_set_up_do_not_import_xarray():
     assert done.returncode == 0 and done.stdout.strip() == "[]", (done.stdout, done.stderr)
 
 
-def test_imports_in_background_load_a_module_and_pass_over_a_missing_one():
-    """The write's imports run in a daemon thread during the steps: a module is imported there; one that cannot be
-    imported stops the thread quietly (the write's own import then reports it), and nothing is raised in the caller."""
+def test_imports_in_background_load_modules_in_order_and_stop_at_one_that_fails():
+    """The write's imports run in a daemon thread during the steps: modules are imported there in order; one that
+    cannot be imported stops the thread quietly (the write's own import then reports it), and nothing is raised in the
+    caller."""
     import sys
     import threading
 
     from railvib.cli import _import_in_background
 
-    sys.modules.pop("colorsys", None)
-    _import_in_background(("no_such_module_of_railvib", "json"))
-    _import_in_background(("colorsys",))
-    for thread in threading.enumerate():
-        if thread.name == "railvib-imports":
-            thread.join(10)
-    assert "colorsys" in sys.modules and "no_such_module_of_railvib" not in sys.modules
+    def imported(*modules):
+        for name in modules:
+            sys.modules.pop(name, None)
+        _import_in_background(modules)
+        for thread in threading.enumerate():
+            if thread.name == "railvib-imports":
+                thread.join(10)
+        return [name in sys.modules for name in modules]
+
+    assert imported("no_such_module_of_railvib", "colorsys") == [False, False]
+    assert imported("colorsys", "no_such_module_of_railvib") == [True, False]
 
 
 def test_sweep_whose_runs_all_fail_exits_non_zero_and_says_so(tmp_path):

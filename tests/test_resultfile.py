@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import warnings
 
 import numpy as np
 import pytest
@@ -67,7 +68,9 @@ def test_a_history_with_a_non_finite_value_is_packed_on_its_finite_peak(results,
     ds = results.copy(deep=True)
     x = ds["contact_force"].values
     x[5, 1] = bad
-    back = resultfile.read(resultfile.write(ds, tmp_path / "r.nc"))["contact_force"].values
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # an infinity cast to int32 warns (and is undefined)
+        back = resultfile.read(resultfile.write(ds, tmp_path / "r.nc"))["contact_force"].values
     assert np.array_equal(ds["contact_force"].values, x, equal_nan=True)
     assert resultfile.read(tmp_path / "r.nc")["contact_force"].attrs == results["contact_force"].attrs
     finite = np.isfinite(x)

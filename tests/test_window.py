@@ -428,6 +428,8 @@ def test_a_run_whose_window_cannot_move_mid_line_is_refused_before_its_first_ste
     with pytest.raises(ConfigError, match="no window near line sleeper"):
         interaction.simulate(case, progress=lambda done, total: stepped.append(done))
     assert stepped == []
+    with pytest.raises(ConfigError, match="no window near line sleeper"):
+        interaction.estimate_case(case)  # the CLI's estimate and `railvib check` refuse it too
     windows = window.Windows(case, vehicle_model.build(case), np.zeros(0))
     monkeypatch.setattr(window.Windows, "placed", placed)
     plan = window.schedule(windows, 5000)

@@ -39,7 +39,12 @@ class Section:
 
     def phi(self, length: float) -> float:
         """Shear parameter Phi of an element of the given length [m]."""
-        return 12.0 * self.EI / (self.kGA * length**2)
+        return shear_parameter(self.EI, self.kGA, length**2)
+
+
+def shear_parameter(EI, kGA, length_squared):
+    """Phi = 12 EI / (kappa G A L^2) [-] from EI [N m^2], kGA [N] and L^2 [m^2] (floats or arrays)."""
+    return 12.0 * EI / (kGA * length_squared)
 
 
 def stiffness(section: Section, length: float) -> np.ndarray:
@@ -55,7 +60,7 @@ def stiffnesses(sections: Sequence[Section], lengths: np.ndarray) -> np.ndarray:
     L = np.asarray(lengths, dtype=float)
     EI, kGA = (np.array([getattr(s, name) for s in sections], dtype=float) for name in ("EI", "kGA"))
     L2, L3 = (np.array([math.pow(x, n) for x in L.tolist()]).reshape(L.shape) for n in (2.0, 3.0))
-    p = 12.0 * EI / (kGA * L2)
+    p = shear_parameter(EI, kGA, L2)
     k = EI / (L3 * (1.0 + p))
     a, b, c, twelve = 6.0 * L, (4.0 + p) * L2, (2.0 - p) * L2, np.full(L.shape, 12.0)
     K = np.stack([np.stack(row, axis=-1) for row in ([twelve, a, -twelve, a], [a, b, -a, c], [-twelve, -a, twelve, -a], [a, c, -a, b])], axis=-2)

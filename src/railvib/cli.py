@@ -6,6 +6,7 @@ stderr and exit status 2, never a traceback.
 
 from __future__ import annotations
 
+import atexit
 import gc
 import signal
 import sys
@@ -145,9 +146,10 @@ def _without_distributed() -> Iterator[None]:
 
     xarray's ``to_netcdf`` asks dask whether a distributed Client schedules the write, by importing ``distributed``
     (with tornado, msgpack and click: 0.3-0.4 s of a cold run on a slow machine). No Client can exist before that
-    module is imported, so the answer is the same without it: no Client, the same lock, the same file. Only for the
-    CLI's own process, which makes no Client after: dask remembers that it found no ``distributed`` (``dask.base``),
-    which a library user's later Client would trip over.
+    module is imported, so the answer is the same without it: no Client, the same lock, the same file. A spooled run
+    has imported it already (computing its dask arrays): nothing is saved there. Only for the CLI's own process, which
+    makes no Client after: a named-scheduler lookup in the block (``dask.base.get_scheduler(scheduler=...)``, with
+    dask's ``scheduler`` set in its config) would remember that ``distributed`` is missing, for the rest of the process.
     """
     if "distributed" in sys.modules:
         yield
@@ -567,12 +569,11 @@ from . import cli_decay, cli_forms, cli_results, cli_route  # noqa: E402,F401  (
 def main() -> None:
     """Console entry point: usage errors (a missing argument, a bad option value) become one
     'error:' line and status 2, like configuration errors."""
-    try:
-        _command()
-    finally:
-        # what is alive now lives until the exit, where the interpreter's last collections would walk every object of
-        # NumPy, pandas, xarray, dask and numba for nothing: 0.4-0.55 s of a run's process on a slow machine
-        gc.freeze()
+    # at the exit, before the interpreter's last collections, which would walk every object of NumPy, pandas, xarray,
+    # dask and numba for nothing (0.4-0.55 s of a run's process on a slow machine); not now: a caller's process goes on
+    atexit.unregister(gc.freeze)
+    atexit.register(gc.freeze)
+    _command()
 
 
 def _command() -> None:

@@ -274,7 +274,10 @@ def _structures(case: Case) -> tuple[track_model.Track, vehicle_model.VehicleMod
             raise ConfigError(f"output.variables = {case.output.variables}: a windowed run records {', '.join(window.KEPT)} and the line's "
                               "passage maxima (docs/window.md); give simulation.window = 'off' to choose")
     observed = Observed(track, vehicle, points)
-    return track, vehicle, plan(case, track, vehicle, extent), observed, windows
+    p = plan(case, track, vehicle, extent)
+    if windows is not None:  # every window position, so that a line with no sound one is refused by the check too
+        window.schedule(windows, p.steps)
+    return track, vehicle, p, observed, windows
 
 
 def _run_variables(case: Case, track: track_model.Track | None, vehicle: vehicle_model.VehicleModel, t: np.ndarray) -> dict[str, xr.Variable]:

@@ -11,13 +11,19 @@ from types import ModuleType
 
 
 class Lazy(ModuleType):
-    """A stand-in for the module ``name``, imported at the first attribute asked of it."""
+    """A stand-in for the module ``name``, imported at the first attribute asked of it; then the module's attributes
+    are the stand-in's own (a plain attribute lookup), and it pickles as the module itself, by name."""
 
     def __init__(self, name: str):
         super().__init__(name)
 
     def __getattr__(self, attribute: str):
-        return getattr(importlib.import_module(self.__name__), attribute)
+        module = importlib.import_module(self.__name__)
+        self.__dict__.update(module.__dict__)
+        return getattr(module, attribute)
+
+    def __reduce__(self):
+        return importlib.import_module, (self.__name__,)
 
 
 xr = Lazy("xarray")
