@@ -537,3 +537,22 @@ def test_a_byte_order_mark_does_not_hide_the_first_point(tmp_path):
     f = tmp_path / "bom.csv"
     f.write_bytes("0.0,1e-3\n1.0,0.0\n".encode("utf-8-sig"))
     np.testing.assert_array_equal(ir.measured_profile(f).points[0], [0.0, 1.0])
+
+
+def test_a_measured_record_is_read_once_per_version_of_its_file(tmp_path):
+    """A run asks for its profile several times (estimate, checks, run): the record is parsed once and shared (frozen
+    arrays); a file changed since (another size, or another modification time with the same size) is read again."""
+    import os
+
+    from railvib.irregularity import measured_profile
+
+    f = tmp_path / "r.csv"
+    f.write_text("0,0.001\n1,0.002\n2,0.003\n")
+    first, again = measured_profile(f).points, measured_profile(f, seed=5).points
+    assert first[0] is again[0] and not first[1].flags.writeable
+    f.write_text("0,0.001\n1,0.002\n2,0.003\n3,0.004\n")
+    assert measured_profile(f).points[1].tolist() == [0.001, 0.002, 0.003, 0.004]
+    stat = f.stat()
+    f.write_text("0,0.001\n1,0.002\n2,0.003\n3,0.009\n")  # the same size
+    os.utime(f, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000))
+    assert measured_profile(f).points[1][-1] == 0.009

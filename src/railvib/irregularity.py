@@ -21,6 +21,7 @@ Random profiles are sums of cosines with phases drawn from
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -319,17 +320,29 @@ def measured_profile(path: str | Path, seed: int = 0) -> Profile:
     Raises ConfigError with one line naming the file and the problem.
     """
     path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError as exc:
+        raise ConfigError(f"irregularity.file = '{path}': cannot read ({exc.strerror})") from None
+    return Profile("measured", seed, points=_record(str(path), stat.st_mtime_ns, stat.st_size))
+
+
+@functools.lru_cache(maxsize=4)
+def _record(path: str, modified: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The positions and elevations [m] of the record at ``path``, read once for each version of the file (its
+    modification time [ns] and size [B]): a run asks for its profile for the estimate, the checks and the run itself,
+    five times, and a record of a million lines takes a second to read."""
 
     def bad(problem: str) -> ConfigError:
         return ConfigError(f"irregularity.file = '{path}': {problem}")
 
     try:
-        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark would make the first point a header
+        text = Path(path).read_text(encoding="utf-8-sig")  # a byte-order mark would make the first point a header
     except OSError as exc:
         raise bad(f"cannot read ({exc.strerror})") from None
     except UnicodeDecodeError:
         raise bad("not a text file") from None
-    return Profile("measured", seed, points=_parsed_at_once(text) or _parsed_line_by_line(text, bad))
+    return _parsed_at_once(text) or _parsed_line_by_line(text, bad)
 
 
 def _parsed_line_by_line(text: str, bad: Callable[[str], ConfigError]) -> tuple[np.ndarray, np.ndarray]:
