@@ -485,6 +485,42 @@ def test_the_cosines_of_many_wheels_at_once_are_their_sums_one_by_one(cosines, w
     np.testing.assert_allclose(slope, comb.slope(x), rtol=0, atol=1e-12 * scale * comb.wavenumbers[-1] * max(1.0, reach))
 
 
+@settings(max_examples=40, deadline=None)
+@given(cosines=st.integers(1, 1200), steps=st.integers(1, 3000), first=st.integers(0, 2_000_000), per_step=st.floats(1e-4, 5e-3),
+       start=st.floats(0.0, 5.0), step=st.floats(1e-3, 0.1), seed=st.integers(0, 2**16))
+def test_the_phases_of_a_block_of_steps_by_groups_are_the_exponentials_each(cosines, steps, first, per_step, start, step, seed):
+    """For the offsets of a block of steps, V dt (k0 + k) rounded as a run computes them, anywhere along a line of up
+    to 10 km, the grouped exponentials (one per group of 16 and wavenumber, the rest by products) are exp(i w d) within
+    PHASE_SLACK plus the rounding of the phases w d themselves; the wheels' elevations and slopes from them are the Horner sums to the tolerance of the
+    test above."""
+    from railvib.irregularity import PHASE_SLACK, Comb, _phases
+
+    w = start + step * np.arange(cosines)
+    d = per_step * (first + np.arange(steps))
+    rounding = 4 * np.finfo(float).eps * float(np.abs(d).max() * np.abs(w).max())  # of the phases w d themselves
+    assert np.abs(_phases(d, w) - np.exp(1j * np.multiply.outer(d, w))).max() <= PHASE_SLACK + rounding + 1e-13
+    rng = np.random.default_rng(seed)
+    comb = Comb(start, step, rng.standard_normal(cosines) * 1e-3 * np.exp(2j * np.pi * rng.random(cosines)))
+    origins = -rng.uniform(0.0, 300.0, 8)
+    elevation, slope = comb.along(origins, d[:400])
+    x = origins[None, :] + d[:400, None]
+    reach = float(np.abs(x).max())
+    scale = np.abs(comb.coefficients).sum()
+    np.testing.assert_allclose(elevation, comb.elevation(x), rtol=0, atol=1e-12 * scale * max(1.0, reach))
+    np.testing.assert_allclose(slope, comb.slope(x), rtol=0, atol=1e-12 * scale * comb.wavenumbers[-1] * max(1.0, reach))
+
+
+def test_a_runs_blocks_are_grouped_and_arbitrary_offsets_are_not():
+    """The blocks of steps of the 2 km benchmark's last metres (Case 1's 200 cosines, 25 m/s, dt 6e-5 s) are taken by
+    groups; offsets whose spacing is off by more than the slack (arbitrary positions) take every exponential."""
+    from railvib.irregularity import _grouped, _phases
+
+    w = ir.rail_profile(presets.load("case1")).combs[0].wavenumbers
+    assert _grouped(25.0 * 6e-5 * (1_200_000 + np.arange(512)), w)
+    d = np.sort(np.random.default_rng(1).uniform(0.0, 30.0, 100))
+    assert not _grouped(d, w) and np.array_equal(_phases(d, w), np.exp(1j * np.multiply.outer(d, w)))
+
+
 @settings(max_examples=60, deadline=None)
 @given(positions=st.lists(st.floats(-1e4, 1e4, allow_nan=False), min_size=0, max_size=30, unique=True),
        elevations=st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=30, max_size=30),

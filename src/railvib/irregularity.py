@@ -114,9 +114,42 @@ class Comb:
         both = np.empty((len(offsets), 2 * n))
         rows = max(1, _CHUNK // max(1, w.size // 16))  # the shared tables: at most ~16 _CHUNK numbers each
         for i in range(0, len(offsets), rows):
-            phase = np.multiply.outer(offsets[i : i + rows], w)
-            both[i : i + rows] = np.cos(phase) @ re - np.sin(phase) @ im
+            z = _phases(offsets[i : i + rows], w)
+            both[i : i + rows] = z.real @ re - z.imag @ im
         return both[:, :n], both[:, n:]
+
+
+_GROUP = 16
+"""Offsets per group of :func:`_phases`: one complex exponential per group and wavenumber, the rest by a product."""
+
+PHASE_SLACK = 1e-10
+"""The largest phase error [rad] :func:`_phases` may make where the offsets are not exactly equally spaced (the steps
+of a run, ``V dt k``, rounded): below what the phase ``w d`` itself carries on a long line (1e-16 of 1e5 rad)."""
+
+
+def _phases(d: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """exp(i w d), (len(d), len(w)), for offsets d [m] and wavenumbers w [rad/m].
+
+    Equally spaced offsets (a block of steps) in groups of :data:`_GROUP`: d[g + m] = d[g] + (d[m] - d[0]), so the
+    exponentials of each group's first offset times those of the first group's spacings give the rest, with a
+    sixteenth of the transcendental functions, which were most of the time (3x faster with the products that follow).
+    Where the spacing is off by more than :data:`PHASE_SLACK` in phase, each is computed.
+    """
+    if _grouped(d, w):
+        first, within = d[::_GROUP], d[:_GROUP] - d[0]
+        z = np.exp(1j * np.multiply.outer(first, w))[:, None, :] * np.exp(1j * np.multiply.outer(within, w))[None, :, :]
+        return z.reshape(-1, w.size)[: len(d)]
+    return np.exp(1j * np.multiply.outer(d, w))
+
+
+def _grouped(d: np.ndarray, w: np.ndarray) -> bool:
+    """Whether :func:`_phases` takes the offsets d [m] by groups: at least two groups, equally spaced within
+    :data:`PHASE_SLACK` of phase at the largest wavenumber w [rad/m]."""
+    k = len(d)
+    if k < 2 * _GROUP or not w.size:
+        return False
+    off = d - (np.repeat(d[::_GROUP], _GROUP)[:k] + (d[:_GROUP] - d[0])[np.arange(k) % _GROUP])
+    return float(np.abs(off).max()) * float(np.abs(w).max()) <= PHASE_SLACK
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
