@@ -361,16 +361,18 @@ def test_the_cli_writes_without_importing_dask_distributed_and_leaves_it_importa
 
 
 def test_the_entry_point_freezes_the_heap_on_every_exit(tmp_path):
-    """main() leaves the objects alive at its end out of the exit's garbage collections (gc.freeze), after a command
-    and after an error alike: the collections would walk NumPy's, xarray's, dask's and numba's objects for 0.4 s."""
+    """main() leaves the objects alive at the exit out of the exit's garbage collections (gc.freeze), after a command
+    and after an error alike: the collections would walk NumPy's, xarray's, dask's and numba's objects for 0.4 s. A
+    caller that goes on after main() is not frozen before its own exit."""
     import subprocess
     import sys
 
     script = ("import atexit, gc, sys\natexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))\n"
-              "sys.argv = ['railvib', *sys.argv[1:]]\nfrom railvib.cli import main\nmain()\n")
+              "sys.argv = ['railvib', *sys.argv[1:]]\nfrom railvib.cli import main\ntry:\n    main()\nexcept SystemExit as e:\n"
+              "    print('then', gc.get_freeze_count())\n    raise\n")
     for argv, code in ((["examples"], 0), (["summary", str(tmp_path / "none.nc")], 2)):
         done = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True)
-        assert done.returncode == code and done.stdout.strip().endswith("frozen True"), (done.stdout, done.stderr)
+        assert done.returncode == code and done.stdout.split()[-3:] == ["0", "frozen", "True"], (done.stdout, done.stderr)
 
 
 def test_the_cli_and_a_runs_set_up_do_not_import_xarray():

@@ -466,6 +466,16 @@ def test_wheel_flat_impact_is_converged_in_the_time_step():
     assert coarse == pytest.approx(fine, rel=5e-3)
 
 
+def _along_is_horner(comb, origins, offsets, reach):
+    """Comb.along at origin + offset against the Horner sums there, to 1e-12 of the sum of the amplitudes (times the
+    largest wavenumber for the slope) per metre of ``reach`` [m] beyond the first."""
+    elevation, slope = comb.along(origins, offsets)
+    x = origins[None, :] + offsets[:, None]
+    scale = np.abs(comb.coefficients).sum()
+    np.testing.assert_allclose(elevation, comb.elevation(x), rtol=0, atol=1e-12 * scale * max(1.0, reach))
+    np.testing.assert_allclose(slope, comb.slope(x), rtol=0, atol=1e-12 * scale * comb.wavenumbers[-1] * max(1.0, reach))
+
+
 @settings(max_examples=40, deadline=None)
 @given(cosines=st.integers(1, 400), wheels=st.integers(1, 48), steps=st.integers(1, 3000), seed=st.integers(0, 2**16),
        start=st.floats(0.0, 5.0), step=st.floats(1e-3, 1.0), reach=st.floats(0.0, 3000.0))
@@ -478,11 +488,7 @@ def test_the_cosines_of_many_wheels_at_once_are_their_sums_one_by_one(cosines, w
     rng = np.random.default_rng(seed)
     comb = Comb(start, step, rng.standard_normal(cosines) * 1e-3 * np.exp(2j * np.pi * rng.random(cosines)))
     origins, offsets = rng.uniform(0.0, reach, wheels), np.sort(rng.uniform(0.0, 30.0, steps))
-    elevation, slope = comb.along(origins, offsets)
-    x = origins[None, :] + offsets[:, None]
-    scale = np.abs(comb.coefficients).sum()
-    np.testing.assert_allclose(elevation, comb.elevation(x), rtol=0, atol=1e-12 * scale * max(1.0, reach))
-    np.testing.assert_allclose(slope, comb.slope(x), rtol=0, atol=1e-12 * scale * comb.wavenumbers[-1] * max(1.0, reach))
+    _along_is_horner(comb, origins, offsets, reach)
 
 
 @settings(max_examples=40, deadline=None)
@@ -502,12 +508,7 @@ def test_the_phases_of_a_block_of_steps_by_groups_are_the_exponentials_each(cosi
     rng = np.random.default_rng(seed)
     comb = Comb(start, step, rng.standard_normal(cosines) * 1e-3 * np.exp(2j * np.pi * rng.random(cosines)))
     origins = -rng.uniform(0.0, 300.0, 8)
-    elevation, slope = comb.along(origins, d[:400])
-    x = origins[None, :] + d[:400, None]
-    reach = float(np.abs(x).max())
-    scale = np.abs(comb.coefficients).sum()
-    np.testing.assert_allclose(elevation, comb.elevation(x), rtol=0, atol=1e-12 * scale * max(1.0, reach))
-    np.testing.assert_allclose(slope, comb.slope(x), rtol=0, atol=1e-12 * scale * comb.wavenumbers[-1] * max(1.0, reach))
+    _along_is_horner(comb, origins, d[:400], float(np.abs(origins).max() + np.abs(d[:400]).max()))
 
 
 def test_a_runs_blocks_are_grouped_and_arbitrary_offsets_are_not():
@@ -575,9 +576,10 @@ def test_a_byte_order_mark_does_not_hide_the_first_point(tmp_path):
     np.testing.assert_array_equal(ir.measured_profile(f).points[0], [0.0, 1.0])
 
 
-def test_a_measured_record_is_read_once_per_version_of_its_file(tmp_path):
+def test_a_measured_record_is_read_once_per_version_of_its_file(tmp_path, monkeypatch):
     """A run asks for its profile several times (estimate, checks, run): the record is parsed once and shared (frozen
-    arrays); a file changed since (another size, or another modification time with the same size) is read again."""
+    arrays that cannot be made writeable); a file changed since (another size, or another modification time with the
+    same size) is read again, and so is another folder's file of the same name, size and time."""
     import os
 
     from railvib.irregularity import measured_profile
@@ -592,3 +594,13 @@ def test_a_measured_record_is_read_once_per_version_of_its_file(tmp_path):
     f.write_text("0,0.001\n1,0.002\n2,0.003\n3,0.009\n")  # the same size
     os.utime(f, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000))
     assert measured_profile(f).points[1][-1] == 0.009
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "r.csv").write_text("0,0.001\n1,0.002\n2,0.003\n3,0.008\n")  # the same name and size, given the same time
+    os.utime(other / "r.csv", ns=(f.stat().st_atime_ns, f.stat().st_mtime_ns))
+    monkeypatch.chdir(tmp_path)
+    assert measured_profile("r.csv").points[1][-1] == 0.009
+    monkeypatch.chdir(other)
+    assert measured_profile("r.csv").points[1][-1] == 0.008
+    with pytest.raises(ValueError):
+        first[1].setflags(write=True)  # shared by every profile of that version: not to be made writeable

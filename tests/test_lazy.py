@@ -13,9 +13,9 @@ def test_the_stand_in_imports_its_module_at_first_use_only():
     """A stand-in made for a module nothing has imported leaves it unimported until an attribute is asked for; then it
     answers as the module (the same objects), and its attributes are its own from then on."""
     script = ("import sys\nfrom railvib.lazy import Lazy\nm = Lazy('colorsys')\nprint('colorsys' in sys.modules)\n"
-              "import colorsys\nprint(m.rgb_to_hsv is colorsys.rgb_to_hsv, 'rgb_to_hsv' in vars(m))\n")
+              "f = m.rgb_to_hsv\nprint('colorsys' in sys.modules, f is sys.modules['colorsys'].rgb_to_hsv, 'rgb_to_hsv' in vars(m))\n")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
-    assert done.returncode == 0 and done.stdout.split() == ["False", "True", "True"], (done.stdout, done.stderr)
+    assert done.returncode == 0 and done.stdout.split() == ["False", "True", "True", "True"], (done.stdout, done.stderr)
 
 
 def test_the_stand_in_pickles_as_its_module():

@@ -44,9 +44,10 @@ worth; 0 where not measured."""
 COST_PER_COSINE = 2.5e-9
 """Time to evaluate one cosine of the rail profile under one wheel at one step [s] (`make bench`)."""
 
-COST_PER_COSINE_BLOCK = 1.1e-9
-"""The same on a travelling window, all wheels at once per block (irregularity.Comb.along): 7 us per step for 200 cosines
-under 32 wheels, measured in a profile of the 8-car train of benchmarks/window.py [s]."""
+COST_PER_COSINE_BLOCK = 0.8e-9
+"""The same on a travelling window, all wheels at once per block (irregularity.Comb.along): 5.5-5.9 us per step for
+Case 1's 200 cosines under 32 wheels in the train's blocks of 512 steps, 22-23 us for the train preset's 1000
+(2026-12-21, this VM idle) [s]."""
 
 SETUP = 0.5
 """Time of everything else: assembly, static state, loading the compiled kernels, the Dataset [s]."""

@@ -118,8 +118,10 @@ def contact_irregularity(case: Case, vehicle: vehicle_model.VehicleModel, steps:
     def by_blocks(at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # all wheels' cosines at once per block (Comb.along): the blocks of a long train are short
         eta, rate = under_wheels(at, rest)
+        first = at[0] if len(at) else 0
         for comb in rail.combs:
-            elevation, slope = comb.along(sim.start_position - vehicle.wheel_offset, per_step * at)
+            # from the block's first step: the offsets stay within a block, equally spaced to rounding (Comb.along)
+            elevation, slope = comb.along(sim.start_position - vehicle.wheel_offset + per_step * first, per_step * (at - first))
             eta -= elevation
             rate -= sim.speed * slope
         return eta, rate

@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import functools
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -112,7 +113,7 @@ class Comb:
         own = np.concatenate([own, 1j * w[:, None] * own], axis=1)
         re, im = np.ascontiguousarray(own.real), np.ascontiguousarray(own.imag)
         both = np.empty((len(offsets), 2 * n))
-        rows = max(1, _CHUNK // max(1, w.size // 16))  # the shared tables: at most ~16 _CHUNK numbers each
+        rows = max(2 * _GROUP, _CHUNK // max(1, w.size // 16) // _GROUP * _GROUP)  # the tables: at most ~16 _CHUNK numbers each
         for i in range(0, len(offsets), rows):
             z = _phases(offsets[i : i + rows], w)
             both[i : i + rows] = z.real @ re - z.imag @ im
@@ -124,7 +125,8 @@ _GROUP = 16
 
 PHASE_SLACK = 1e-10
 """The largest phase error [rad] :func:`_phases` may make where the offsets are not exactly equally spaced (the steps
-of a run, ``V dt k``, rounded): below what the phase ``w d`` itself carries on a long line (1e-16 of 1e5 rad)."""
+of a block, ``V dt k``, rounded): a relative error of 1e-10 on each cosine, ten times what the phase ``w d`` itself
+carries at 1e5 rad (a 2 km line), far below any physical one."""
 
 
 def _phases(d: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -153,9 +155,10 @@ def _grouped(d: np.ndarray, w: np.ndarray) -> bool:
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
+    """A read-only view of a read-only copy of ``a``: it cannot be made writeable again (arrays shared by profiles)."""
+    base = np.array(a)
+    base.setflags(write=False)
+    return base.view()
 
 
 @dataclass(frozen=True, eq=False)
@@ -356,18 +359,24 @@ def measured_profile(path: str | Path, seed: int = 0) -> Profile:
     try:
         stat = path.stat()
     except OSError as exc:
-        raise ConfigError(f"irregularity.file = '{path}': cannot read ({exc.strerror})") from None
-    return Profile("measured", seed, points=_record(str(path), stat.st_mtime_ns, stat.st_size))
+        raise _bad_record(str(path), f"cannot read ({exc.strerror})") from None
+    version = (os.path.realpath(path), stat.st_dev, stat.st_ino, stat.st_size, stat.st_mtime_ns, stat.st_ctime_ns)
+    return Profile("measured", seed, points=_record(str(path), version))
+
+
+def _bad_record(path: str, problem: str) -> ConfigError:
+    return ConfigError(f"irregularity.file = '{path}': {problem}")
 
 
 @functools.lru_cache(maxsize=4)
-def _record(path: str, modified: int, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """The positions and elevations [m] of the record at ``path``, read once for each version of the file (its
-    modification time [ns] and size [B]): a run asks for its profile for the estimate, the checks and the run itself,
-    five times, and a record of a million lines takes a second to read."""
+def _record(path: str, version: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The positions and elevations [m] of the record at ``path``, read once for each ``version`` of the file (its
+    real path, device, inode, size and modification and change times [ns]: a copy keeping the time, or another folder's
+    file of the same name, is another version): a run asks for its profile for the estimate, the checks and the run
+    itself, five times, and a record of a million lines takes a second to read."""
 
     def bad(problem: str) -> ConfigError:
-        return ConfigError(f"irregularity.file = '{path}': {problem}")
+        return _bad_record(path, problem)
 
     try:
         text = Path(path).read_text(encoding="utf-8-sig")  # a byte-order mark would make the first point a header

@@ -12,7 +12,10 @@ from types import ModuleType
 
 class Lazy(ModuleType):
     """A stand-in for the module ``name``, imported at the first attribute asked of it; then the module's attributes
-    are the stand-in's own (a plain attribute lookup), and it pickles as the module itself, by name."""
+    are the stand-in's own (a plain attribute lookup), and it pickles as the module itself, by name.
+
+    The attributes are those of the module at that first use: one set on the module later (not on its classes, which
+    are the module's own objects) is not seen through the stand-in, nor one set on the stand-in by the module."""
 
     def __init__(self, name: str):
         super().__init__(name)
