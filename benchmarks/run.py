@@ -309,10 +309,12 @@ def main() -> None:
           f"({cli['min']:.2f}-{cli['max']:.2f}); of the last: simulate() {cli['simulate']:.2f} s, writing the file {cli['write']:.2f} s; "
           f"a process that only imports railvib.cli {cli['imports']:.2f} s")
 
-    print("\n(d) Cost per step against the length of the track (fast, numba; output.every = 10; a fresh process each)")
+    print("\n(d) Cost per step against the length of the track, modelled whole (fast, numba; output.every = 10; a fresh process "
+          "each; window 'off': 1600 sleepers would run on the travelling window by default, benchmarks/window.py)")
     scale = {}
     for n in (100, 400, 1600):
-        scale[n] = in_child({"sleepers": n, "steps": 2 * (numba_backend.BLOCK_VALUES // 4) + 1, "every": 10, "repeats": 3})
+        scale[n] = in_child({"sleepers": n, "steps": 2 * (numba_backend.BLOCK_VALUES // 4) + 1, "every": 10, "repeats": 3,
+                             "simulation": {"window": "off"}})
         r = scale[n]
         print(f"    {n:5d} sleepers, {r['ndof']:6d} DOFs: {us(r['per_step'])} per step, {r['per_step'] / r['ndof'] * 1e9:6.2f} ns per DOF, "
               f"peak memory {r['max_rss_mb']:6.0f} MB ({r['imports_rss_mb']:.0f} MB after the imports)")
