@@ -9,7 +9,9 @@ Side by side in one run, on Case 1's track, car and AAR profile (fast solver, nu
 (c) a 2 km line with the 8-car train at 25 m/s, dt = 6e-5 s, recorded to a spool and written to a
     results file, in a fresh process: its peak memory and the wall time per simulated second;
 (d) the floating-slab preset's car on the window of a 2000-sleeper line at the auto margin of slab track
-    (window.auto_margin, 52 m with absorbing ends) against the 80 m that free ends needed.
+    (window.auto_margin, 52 m with absorbing ends) against the 80 m that free ends needed;
+(e) the table of exp(i w d) under a train for one block of 512 steps (irregularity._phases, by groups of equally
+    spaced offsets) against every exponential computed, for Case 1's 200 and the train preset's 1000 cosines.
 
 Per-step costs are CPU time of the computing thread between the first and last progress calls
 (``run.timed_run``), the best of a few repeats; (c) is wall time of one run.
@@ -29,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 import railvib
-from railvib import interaction, kernels, newmark, numba_backend, presets, resultfile, window
+from railvib import interaction, irregularity, kernels, newmark, numba_backend, presets, resultfile, window
 from railvib import vehicle as vehicle_model
 from railvib.config import Case
 from run import CASE1, best, peak_memory_mb, timed_run, us, verdict
@@ -104,6 +106,23 @@ def slab_margins() -> dict:
     return {m: best(on_line(slab, 2000, start=400.0).replace({"simulation.window": m}), 2) for m in (80.0, "auto")}
 
 
+def phase_tables() -> dict:
+    """(e): CPU seconds of a 512-step block's exp(i w d) table, by groups and each computed (best of 20), per profile."""
+    offsets = 25.0 * 6e-5 * np.arange(numba_backend.BLOCK_VALUES // 32)
+    out = {}
+    for name in ("case1", "train"):
+        w = irregularity.rail_profile(presets.load(name)).combs[0].wavenumbers
+        ways = {"grouped": lambda: irregularity._phases(offsets, w), "each": lambda: np.exp(1j * np.multiply.outer(offsets, w))}
+        times = {way: [] for way in ways}
+        for _ in range(20):
+            for way, table in ways.items():
+                t = time.thread_time()
+                table()
+                times[way].append(time.thread_time() - t)
+        out[name] = {"cosines": w.size, **{way: min(t) for way, t in times.items()}}
+    return out
+
+
 def main(length: float) -> None:
     case1 = railvib.load_config(CASE1)
     print(f"railvib {railvib.__version__} long-line benchmark (issue 13), Case 1's car, track and profile, {os.cpu_count()} CPUs; "
@@ -146,6 +165,12 @@ def main(length: float) -> None:
     auto = window.auto_margin(presets.load("floating-slab"))
     print(f"    auto, {auto:.0f} m (absorbing ends):   {us(margins['auto']['per_step'])}  "
           f"({margins['auto']['per_step'] / margins[80.0]['per_step']:.2f} x)")
+
+    print(f"\n(e) The rail profile's exp(i w d) for a block of {numba_backend.BLOCK_VALUES // 32} steps under 32 wheels (best of 20, "
+          "alternated)")
+    for name, t in phase_tables().items():
+        print(f"    {name:6s} {t['cosines']:5d} cosines: by groups {us(t['grouped'])}, each computed {us(t['each'])}  "
+              f"({t['grouped'] / t['each']:.2f} x)")
 
     print(f"\n    load average now {os.getloadavg()[0]:.2f}")
     print("\nGoals")

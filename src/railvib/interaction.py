@@ -278,7 +278,7 @@ def _structures(case: Case) -> tuple[track_model.Track, vehicle_model.VehicleMod
     observed = Observed(track, vehicle, points)
     p = plan(case, track, vehicle, extent)
     if windows is not None:  # every window position, so that a line with no sound one is refused by the check too
-        window.schedule(windows, p.steps)
+        windows.plan(p.steps)
     return track, vehicle, p, observed, windows
 
 

@@ -374,10 +374,7 @@ def _record(path: str, version: tuple) -> tuple[np.ndarray, np.ndarray]:
     real path, device, inode, size and modification and change times [ns]: a copy keeping the time, or another folder's
     file of the same name, is another version): a run asks for its profile for the estimate, the checks and the run
     itself, five times, and a record of a million lines takes a second to read."""
-
-    def bad(problem: str) -> ConfigError:
-        return _bad_record(path, problem)
-
+    bad = functools.partial(_bad_record, path)
     try:
         text = Path(path).read_text(encoding="utf-8-sig")  # a byte-order mark would make the first point a header
     except OSError as exc:

@@ -117,11 +117,12 @@ class SkylineCholesky:
         start = np.concatenate([[0], np.cumsum(lengths)])
         rows = np.repeat(np.arange(n), lengths)
         cols = np.arange(start[-1]) - start[rows] + first[rows]
+        values = ab[rows - cols, cols]
         short = (lengths <= PADDED) & (np.arange(n) >= PADDED)
         padded = np.zeros((n, PADDED))
         entries = short[rows]
-        padded[rows[entries], cols[entries] - rows[entries] + PADDED] = ab[rows - cols, cols][entries]
-        return cls(first, start, ab[rows - cols, cols], 1.0 / ab[0], short, padded)
+        padded[rows[entries], cols[entries] - rows[entries] + PADDED] = values[entries]
+        return cls(first, start, values, 1.0 / ab[0], short, padded)
 
     @property
     def arrays(self) -> Skyline:

@@ -180,6 +180,7 @@ class Windows:
         self.local = case.model_copy(update={"sleeper": case.sleeper.model_copy(update={"count": self.n}), "zone": []})
         self.mesh = track_model.case_mesh(self.local)
         self._models: dict[bytes, tuple[track_model.Track, np.ndarray]] = {}
+        self._plans: dict[int, list[tuple[int, int]]] = {}
         self.assemblies = self.shifts = 0
         self.absorbing = ABSORBING * margin(case)
         self.start = self.at(self.placed(first_sleeper(case, case.simulation.start_position - vehicle.wheel_offset[-1], self.n)))
@@ -240,6 +241,12 @@ class Windows:
             return after
         raise ConfigError(f"simulation.window = {margin(self.case):g} m: no window of {self.n} sleepers near line sleeper {first} leaves "
                           "every slab piece it cuts on two supports; give 'off' (the whole line) or another margin")
+
+    def plan(self, steps: int) -> list[tuple[int, int]]:
+        """:func:`schedule` of a run of ``steps`` steps, worked out once (the check before the run, then the run)."""
+        if steps not in self._plans:
+            self._plans[steps] = schedule(self, steps)
+        return self._plans[steps]
 
     def around(self, x: float) -> tuple[track_model.Track, float]:
         """The window centred on line position ``x`` [m] and ``x`` in its coordinates."""
@@ -515,7 +522,7 @@ def _run(solver: newmark.Integrator, windows: Windows, sink: Recording, steps: i
     window whose contents differ."""
     model, points, s = windows.start, windows.points, windows.case.sleeper.spacing
     done = 0
-    for k, first in schedule(windows, steps):
+    for k, first in windows.plan(steps):
         if first != model.first:
             new = windows.at(first)
             carry(model, new, s, solver.state)
