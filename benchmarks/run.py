@@ -22,6 +22,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numba
 import numpy as np
 import scipy.linalg as sla
 
@@ -90,9 +91,36 @@ def effective_matrix(case: Case, dt: float):
     return tr, newmark.effective_matrix(tr.K, tr.M, tr.C, s).tocsc()
 
 
+@numba.njit
+def _through_memory(first, start, values, dinv, short, padded, b, repeats):
+    """kernels.solve as it was before its sweeps carried their last values in locals: each row's neighbours read
+    back from b (the same products in the same order, so the same result), for the side-by-side ratio of (a)."""
+    width = padded.shape[1]
+    for _ in range(repeats):
+        for i in range(b.shape[0]):
+            s = b[i]
+            if short[i]:
+                for k in range(width):
+                    s -= padded[i, k] * b[i - width + k]
+            else:
+                for j in range(first[i], i):
+                    s -= values[start[i] - first[i] + j] * b[j]
+            b[i] = s * dinv[i]
+        for i in range(b.shape[0] - 1, -1, -1):
+            x = b[i] * dinv[i]
+            b[i] = x
+            if short[i]:
+                for k in range(width):
+                    b[i - width + k] -= padded[i, k] * x
+            else:
+                for j in range(first[i], i):
+                    b[j] -= values[start[i] - first[i] + j] * x
+
+
 def floors(case: Case) -> dict:
     """One back-substitution of the factored track: SciPy banded, skyline from Python, skyline inside numba, and inside
-    numba over every row's envelope (the short rows not at their padded width: the sweeps before the padding)."""
+    numba over every row's envelope (the short rows not at their padded width), and the sweeps through memory (before the
+    locals)."""
     _, A = effective_matrix(case, case.simulation.time_step)
     banded = newmark.BandedCholesky.of(A)
     skyline = numba_backend.SkylineCholesky.from_banded(banded)
@@ -100,6 +128,10 @@ def floors(case: Case) -> dict:
     envelope = replace(skyline, short=np.zeros(A.shape[0], dtype=bool))
     kernels.repeated_solves(skyline.arrays, b, 1)
     skyline.solve(b)
+    in_memory, in_locals = b.copy(), b.copy()
+    _through_memory(*skyline.arrays, in_memory, 1)
+    kernels.solve(skyline.arrays, in_locals)
+    assert in_memory.tobytes() == in_locals.tobytes()
 
     def per_call(f, calls):
         times = []
@@ -123,6 +155,7 @@ def floors(case: Case) -> dict:
         "skyline_python": per_call(python_skyline, 2000),
         "skyline": per_call(lambda k: kernels.repeated_solves(skyline.arrays, b, k), 5000),
         "skyline_envelope": per_call(lambda k: kernels.repeated_solves(envelope.arrays, b, k), 5000),
+        "skyline_memory": per_call(lambda k: _through_memory(*skyline.arrays, b, k), 5000),
         "short_rows": float(skyline.short.mean()),
     }
 
@@ -251,6 +284,8 @@ def main() -> None:
     print(f"    skyline, numba, inside numba  {us(f['skyline'])} per solve  <- the floor")
     print(f"    the same over every row's envelope {us(f['skyline_envelope'])} per solve: the {100 * f['short_rows']:.0f} % short rows "
           f"at their padded width take {f['skyline'] / f['skyline_envelope']:.2f} of its time")
+    print(f"    the sweeps through memory     {us(f['skyline_memory'])} per solve: carried in locals, a row's neighbours take "
+          f"{f['skyline'] / f['skyline_memory']:.2f} of its time (the same result, to the bit)")
     floor = f["skyline"]
 
     print(f"\n(b) Cost per step on the Table 1 mesh (dt = {dt:g} s, average acceleration after the switch)")

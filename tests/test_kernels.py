@@ -140,7 +140,7 @@ def test_short_rows_padded_to_a_fixed_width_give_the_envelope_solve_bit_for_bit(
         K[i, lo:i] = K[lo:i, i] = rng.uniform(-1.0, 1.0, i - lo) / (reach + 1)
     banded = newmark.BandedCholesky.of(sp.csc_matrix(K))
     skyline = numba_backend.SkylineCholesky.from_banded(banded)
-    ab, width = banded.factor, numba_backend.PADDED  # LAPACK's lower band: ab[i - j, j] = L[i, j]
+    ab, width = banded.factor, kernels.PADDED  # LAPACK's lower band: ab[i - j, j] = L[i, j]
     # numba does not check bounds: a short row before PADDED would read and write below b[0] unseen
     assert not skyline.short[:width].any() and np.all((np.arange(n) - skyline.first)[skyline.short] <= width)
     for i in np.flatnonzero(skyline.short):

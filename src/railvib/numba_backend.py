@@ -59,10 +59,6 @@ PROBED = 32
 """Rail DOFs at the middle of the track whose columns are solved to size the cache's slots (:meth:`NumbaFastSolver._widest`)."""
 
 
-PADDED = 4
-"""Rows of the factor reaching back at most this many columns are also stored padded to this width (:class:`SkylineCholesky`)."""
-
-
 class Skyline(NamedTuple):
     """The arrays of a :class:`SkylineCholesky`, as the kernels take them."""
 
@@ -90,8 +86,8 @@ class SkylineCholesky:
         start: (n + 1,) offset of each row's entries in ``values``.
         values: L[i, first[i]:i] for every row i, one row after the other.
         inverse_diagonal: (n,) 1 / L[i, i].
-        short: (n,) whether row i is also in ``padded``: i - first[i] <= PADDED <= i.
-        padded: (n, PADDED) L[i, i - PADDED:i] of the short rows (zeros before first[i]), zeros elsewhere.
+        short: (n,) whether row i is also in ``padded``: i - first[i] <= kernels.PADDED <= i.
+        padded: (n, kernels.PADDED) L[i, i - kernels.PADDED:i] of the short rows (zeros before first[i]), zeros elsewhere.
     """
 
     first: np.ndarray
@@ -118,10 +114,10 @@ class SkylineCholesky:
         rows = np.repeat(np.arange(n), lengths)
         cols = np.arange(start[-1]) - start[rows] + first[rows]
         values = ab[rows - cols, cols]
-        short = (lengths <= PADDED) & (np.arange(n) >= PADDED)
-        padded = np.zeros((n, PADDED))
+        short = (lengths <= kernels.PADDED) & (np.arange(n) >= kernels.PADDED)
+        padded = np.zeros((n, kernels.PADDED))
         entries = short[rows]
-        padded[rows[entries], cols[entries] - rows[entries] + PADDED] = values[entries]
+        padded[rows[entries], cols[entries] - rows[entries] + kernels.PADDED] = values[entries]
         return cls(first, start, values, 1.0 / ab[0], short, padded)
 
     @property
