@@ -93,28 +93,31 @@ def effective_matrix(case: Case, dt: float):
 
 @numba.njit
 def _through_memory(first, start, values, dinv, short, padded, b, repeats):
-    """kernels.solve as it was before its sweeps carried their last values in locals: each row's neighbours read
-    back from b (the same products in the same order, so the same result), for the side-by-side ratio of (a)."""
+    """kernels.repeated_solves with the sweeps as they were before they carried their last values in locals: each
+    row's neighbours read back from x (the same products in the same order, so the same result), for (a)'s ratio."""
     width = padded.shape[1]
+    x = b.copy()
     for _ in range(repeats):
-        for i in range(b.shape[0]):
-            s = b[i]
+        x[:] = b
+        for i in range(x.shape[0]):
+            s = x[i]
             if short[i]:
                 for k in range(width):
-                    s -= padded[i, k] * b[i - width + k]
+                    s -= padded[i, k] * x[i - width + k]
             else:
                 for j in range(first[i], i):
-                    s -= values[start[i] - first[i] + j] * b[j]
-            b[i] = s * dinv[i]
-        for i in range(b.shape[0] - 1, -1, -1):
-            x = b[i] * dinv[i]
-            b[i] = x
+                    s -= values[start[i] - first[i] + j] * x[j]
+            x[i] = s * dinv[i]
+        for i in range(x.shape[0] - 1, -1, -1):
+            y = x[i] * dinv[i]
+            x[i] = y
             if short[i]:
                 for k in range(width):
-                    b[i - width + k] -= padded[i, k] * x
+                    x[i - width + k] -= padded[i, k] * y
             else:
                 for j in range(first[i], i):
-                    b[j] -= values[start[i] - first[i] + j] * x
+                    x[j] -= values[start[i] - first[i] + j] * y
+    return x
 
 
 def floors(case: Case) -> dict:
@@ -128,10 +131,7 @@ def floors(case: Case) -> dict:
     envelope = replace(skyline, short=np.zeros(A.shape[0], dtype=bool))
     kernels.repeated_solves(skyline.arrays, b, 1)
     skyline.solve(b)
-    in_memory, in_locals = b.copy(), b.copy()
-    _through_memory(*skyline.arrays, in_memory, 1)
-    kernels.solve(skyline.arrays, in_locals)
-    assert in_memory.tobytes() == in_locals.tobytes()
+    assert _through_memory(*skyline.arrays, b, 1).tobytes() == kernels.repeated_solves(skyline.arrays, b, 1).tobytes()
 
     def per_call(f, calls):
         times = []

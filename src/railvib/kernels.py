@@ -64,7 +64,8 @@ import numpy as np
 
 PADDED = 4
 """Rows of the factor reaching back at most this many columns are also stored padded to this width
-(:class:`railvib.numba_backend.SkylineCholesky`); the sweeps carry as many solved values in locals."""
+(:class:`railvib.numba_backend.SkylineCholesky`); the sweeps carry as many values in locals, written out for 4
+(another width needs :func:`_forward` and :func:`_backward` rewritten: the padded-against-envelope test fails otherwise)."""
 
 NEGLIGIBLE = 1e-30
 """Entries of an influence column below this fraction of its peak are dropped: 1e14 times below rounding."""
