@@ -120,10 +120,20 @@ def _through_memory(first, start, values, dinv, short, padded, b, repeats):
     return x
 
 
+@numba.njit
+def _columns(f, reach, dofs, repeats):
+    """kernels._column of each of ``dofs``, ``repeats`` times, as the influence-column cache solves them."""
+    g, window = np.zeros(f.first.shape[0]), np.zeros(2, dtype=np.int64)
+    for _ in range(repeats):
+        for d in dofs:
+            kernels._column(f, reach, d, g, window)
+    return g
+
+
 def floors(case: Case) -> dict:
     """One back-substitution of the factored track: SciPy banded, skyline from Python, skyline inside numba, and inside
-    numba over every row's envelope (the short rows not at their padded width), and the sweeps through memory (before the
-    locals)."""
+    numba over every row's envelope (the short rows not at their padded width), the sweeps through memory (before the
+    locals), and an influence column both ways."""
     _, A = effective_matrix(case, case.simulation.time_step)
     banded = newmark.BandedCholesky.of(A)
     skyline = numba_backend.SkylineCholesky.from_banded(banded)
@@ -132,6 +142,8 @@ def floors(case: Case) -> dict:
     kernels.repeated_solves(skyline.arrays, b, 1)
     skyline.solve(b)
     assert _through_memory(*skyline.arrays, b, 1).tobytes() == kernels.repeated_solves(skyline.arrays, b, 1).tobytes()
+    reach, dofs = int(np.max(np.arange(A.shape[0]) - skyline.first)), np.arange(A.shape[0] // 4, 3 * A.shape[0] // 4, 7)
+    assert _columns(skyline.arrays, reach, dofs, 1).tobytes() == _columns(envelope.arrays, reach, dofs, 1).tobytes()
 
     def per_call(f, calls):
         times = []
@@ -156,6 +168,8 @@ def floors(case: Case) -> dict:
         "skyline": per_call(lambda k: kernels.repeated_solves(skyline.arrays, b, k), 5000),
         "skyline_envelope": per_call(lambda k: kernels.repeated_solves(envelope.arrays, b, k), 5000),
         "skyline_memory": per_call(lambda k: _through_memory(*skyline.arrays, b, k), 5000),
+        "column": per_call(lambda k: _columns(skyline.arrays, reach, dofs, k), 20) / len(dofs),
+        "column_envelope": per_call(lambda k: _columns(envelope.arrays, reach, dofs, k), 20) / len(dofs),
         "short_rows": float(skyline.short.mean()),
     }
 
@@ -286,6 +300,8 @@ def main() -> None:
           f"at their padded width take {f['skyline'] / f['skyline_envelope']:.2f} of its time")
     print(f"    the sweeps through memory     {us(f['skyline_memory'])} per solve: carried in locals, a row's neighbours take "
           f"{f['skyline'] / f['skyline_memory']:.2f} of its time (the same result, to the bit)")
+    print(f"    an influence column K_eff^-1 e_d {us(f['column'])} (kernels._column, the padded rows in locals); over every row's "
+          f"envelope {us(f['column_envelope'])}: {f['column'] / f['column_envelope']:.2f} of its time (the same column, to the bit)")
     floor = f["skyline"]
 
     print(f"\n(b) Cost per step on the Table 1 mesh (dt = {dt:g} s, average acceleration after the switch)")

@@ -127,6 +127,17 @@ def test_skyline_solve_equals_the_banded_solve(make):
     assert skyline.short.mean() > 0.8  # most rows reach back one rail node: the padded sweep is the common one
 
 
+def _random_envelope(rng, n, reach, coupling=1.0):
+    """An SPD K whose rows reach back 0 to ``reach`` columns at random (off-diagonal entries up to ``coupling`` / (reach + 1)
+    of a diagonal of reach + 2), its banded factor and that factor's skyline."""
+    K = np.eye(n) * (reach + 2.0)
+    for i in range(n):
+        lo = max(0, i - int(rng.integers(0, reach + 1)))
+        K[i, lo:i] = K[lo:i, i] = coupling * rng.uniform(-1.0, 1.0, i - lo) / (reach + 1)
+    banded = newmark.BandedCholesky.of(sp.csc_matrix(K))
+    return K, banded, numba_backend.SkylineCholesky.from_banded(banded)
+
+
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), reach=st.integers(0, 12))
 def test_short_rows_padded_to_a_fixed_width_give_the_envelope_solve_bit_for_bit(seed, n, reach):
@@ -134,12 +145,7 @@ def test_short_rows_padded_to_a_fixed_width_give_the_envelope_solve_bit_for_bit(
     first rows too short to pad): the sweeps with the short rows at their padded width solve K x = b as the sweeps
     over each row's envelope, to the last bit, and the padding holds L's entries where they are and zeros in front."""
     rng = np.random.default_rng(seed)
-    K = np.eye(n) * (reach + 2.0)
-    for i in range(n):
-        lo = max(0, i - int(rng.integers(0, reach + 1)))
-        K[i, lo:i] = K[lo:i, i] = rng.uniform(-1.0, 1.0, i - lo) / (reach + 1)
-    banded = newmark.BandedCholesky.of(sp.csc_matrix(K))
-    skyline = numba_backend.SkylineCholesky.from_banded(banded)
+    K, banded, skyline = _random_envelope(rng, n, reach)
     ab, width = banded.factor, kernels.PADDED  # LAPACK's lower band: ab[i - j, j] = L[i, j]
     # numba does not check bounds: a short row before PADDED would read and write below b[0] unseen
     assert not skyline.short[:width].any() and np.all((np.arange(n) - skyline.first)[skyline.short] <= width)
@@ -152,6 +158,26 @@ def test_short_rows_padded_to_a_fixed_width_give_the_envelope_solve_bit_for_bit(
     np.testing.assert_allclose(K @ x, b, rtol=0, atol=1e-10 * max(1.0, np.abs(b).max()))
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), reach=st.integers(0, 12), coupling=st.floats(1e-3, 1.0))
+def test_an_influence_column_with_short_rows_padded_is_the_envelope_column_bit_for_bit(seed, n, reach, coupling):
+    """_column's sweeps (short rows padded, their last values in locals, both stops) give the column and window of
+    the sweeps over every row's envelope, to the last bit, from any DOF, one column after another in the same arrays;
+    the column solves K g = e_d where it is kept (a weak coupling makes the tails negligible early)."""
+    rng = np.random.default_rng(seed)
+    K, _, skyline = _random_envelope(rng, n, reach, coupling)
+    envelope = replace(skyline, short=np.zeros(n, dtype=bool))
+    width = int(np.max(np.arange(n) - skyline.first))
+    g, h = np.zeros(n), np.zeros(n)
+    window, window_envelope = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
+    for d in rng.integers(0, n, 4):
+        kernels._column(skyline.arrays, width, int(d), g, window)
+        kernels._column(envelope.arrays, width, int(d), h, window_envelope)
+        assert g.tobytes() == h.tobytes() and np.array_equal(window, window_envelope)
+        assert not np.any(g[: window[0]]) and not np.any(g[window[1]:])
+        np.testing.assert_allclose(K @ g, np.eye(1, n, int(d))[0], rtol=0, atol=1e-12 * np.abs(K).max() * np.abs(g).max())
+
+
 def test_influence_columns_on_their_windows_are_the_whole_columns():
     """K_eff^-1 decays fast along the track: kept only where it is not negligible, a column still equals the whole one."""
     c = case(rough_car())
@@ -162,7 +188,7 @@ def test_influence_columns_on_their_windows_are_the_whole_columns():
     reach = int(np.max(np.arange(n) - skyline.first))
     g, window = np.zeros(n), np.zeros(2, dtype=np.int64)
     for dof in (d, d + 1, d):  # reusing the arrays, as the cache does
-        kernels._column(*skyline.arrays[:4], reach, dof, g, window)
+        kernels._column(skyline.arrays, reach, dof, g, window)
         np.testing.assert_allclose(g, skyline.solve(np.eye(1, n, dof)[0]), rtol=0, atol=1e-25 * np.abs(g).max())
         assert 0 < window[0] < dof < window[1] < n
         assert not np.any(g[: window[0]]) and not np.any(g[window[1]:])

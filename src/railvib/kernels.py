@@ -138,15 +138,21 @@ def _backward(first, start, values, dinv, short, padded, y):
             y[i] = x
             z0, z1, z2, z3 = z1 - padded[i, 3] * x, z2 - padded[i, 2] * x, z3 - padded[i, 1] * x, y[i - 4] - padded[i, 0] * x
         else:
-            y[i] = z0
-            if i >= 1:
-                y[i - 1] = z1
-            if i >= 2:
-                y[i - 2] = z2
-            if i >= 3:
-                y[i - 3] = z3
+            _store(y, i, z0, z1, z2, z3)
             _backward_row(first, start, values, dinv, y, i)
             z0, z1, z2, z3 = _tail(y, i - 1), _tail(y, i - 2), _tail(y, i - 3), _tail(y, i - 4)
+
+
+@numba.njit(cache=True)
+def _store(y, i, z0, z1, z2, z3):
+    """y[i], y[i - 1], y[i - 2], y[i - 3] = z0, z1, z2, z3, those from row 0 on: a backward sweep's locals back in memory."""
+    y[i] = z0
+    if i >= 1:
+        y[i - 1] = z1
+    if i >= 2:
+        y[i - 2] = z2
+    if i >= 3:
+        y[i - 3] = z3
 
 
 @numba.njit(cache=True)
@@ -163,8 +169,8 @@ def solve(f, b):
 
 
 @numba.njit(cache=True)
-def _column(first, start, values, dinv, reach, d, g, window):
-    """g = K^-1 e_d without its tails below NEGLIGIBLE times its peak; window[:] = the rows [lo, hi) kept.
+def _column(f, reach, d, g, window):
+    """g = K^-1 e_d without its tails below NEGLIGIBLE times its peak; window[:] = the rows [lo, hi) kept (f: the Skyline arrays).
 
     K_eff^-1 decays exponentially along the track (the mass term a0 M dominates),
     by ~1e-3 per half metre on Table 1: far from d a column is below anything
@@ -172,21 +178,44 @@ def _column(first, start, values, dinv, reach, d, g, window):
     then zero. A sweep stops after more than ``reach`` (the half bandwidth)
     consecutive negligible rows: no further row depends on anything but those.
     ``g`` is zero outside its window on entry and on return.
+
+    The sweeps are :func:`_forward` and :func:`_backward`'s, short rows padded and the last values in
+    locals, with the stops: the forward one from row d (the rows above are zero, so the padding's
+    entries there add exact zeros), the backward one until the rows below d are quiet (the locals of
+    rows not yet solved then are partial sums as negligible as the quiet rows, zeroed with them).
+    The same column to the bit as over every row's envelope through memory (32.5 us a column on
+    Table 1 that way).
     """
+    first, start, values, dinv, short, padded = f
     g[window[0]:window[1]] = 0.0
     n = g.shape[0]
     g[d] = 1.0
     peak, quiet, hi = 0.0, 0, n
+    y1 = y2 = y3 = y4 = 0.0
     for i in range(d, n):
-        s = _forward_row(first, start, values, dinv, g, i, g[i], d)
-        peak = max(peak, abs(s))
-        quiet = quiet + 1 if abs(s) <= NEGLIGIBLE * peak else 0
+        if short[i]:
+            s = g[i] - padded[i, 0] * y4 - padded[i, 1] * y3 - padded[i, 2] * y2
+            y = (s - padded[i, 3] * y1) * dinv[i]
+            g[i] = y
+        else:
+            y = _forward_row(first, start, values, dinv, g, i, g[i], d)
+        y4, y3, y2, y1 = y3, y2, y1, y
+        peak = max(peak, abs(y))
+        quiet = quiet + 1 if abs(y) <= NEGLIGIBLE * peak else 0
         if quiet > reach:
             hi = i + 1
             break
     peak, quiet, lo = 0.0, 0, 0
+    z0, z1, z2, z3 = _tail(g, hi - 1), _tail(g, hi - 2), _tail(g, hi - 3), _tail(g, hi - 4)
     for i in range(hi - 1, -1, -1):
-        x = _backward_row(first, start, values, dinv, g, i)
+        if short[i]:
+            x = z0 * dinv[i]
+            g[i] = x
+            z0, z1, z2, z3 = z1 - padded[i, 3] * x, z2 - padded[i, 2] * x, z3 - padded[i, 1] * x, g[i - 4] - padded[i, 0] * x
+        else:
+            _store(g, i, z0, z1, z2, z3)
+            x = _backward_row(first, start, values, dinv, g, i)
+            z0, z1, z2, z3 = _tail(g, i - 1), _tail(g, i - 2), _tail(g, i - 3), _tail(g, i - 4)
         peak = max(peak, abs(x))
         quiet = quiet + 1 if i < d and abs(x) <= NEGLIGIBLE * peak else 0
         if quiet > reach:
@@ -461,7 +490,7 @@ def _influence(f, flat, step, cache, slot):
         d = flat[q]
         if cache.slot_of[d] < 0:
             window = cache.solving_window
-            _column(f.first, f.start, f.values, f.inverse_diagonal, cache.reach, d, cache.solving, window)
+            _column(f, cache.reach, d, cache.solving, window)
             solves += 1
             lo, hi = window[0], window[1]
             if hi - lo > cache.columns.shape[1]:

@@ -399,7 +399,7 @@ class NumbaFastSolver(solvers.FastSolver):
         column, window = np.zeros(tr.ndof), np.zeros(2, dtype=np.int64)
         widest = 0
         for dof in rail[middle:middle + PROBED]:
-            compiled(kernels._column, f.first, f.start, f.values, f.inverse_diagonal, reach, int(dof), column, window)
+            compiled(kernels._column, f, reach, int(dof), column, window)
             widest = max(widest, int(window[1] - window[0]))
         return widest
 
