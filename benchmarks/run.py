@@ -143,7 +143,11 @@ def floors(case: Case) -> dict:
     skyline.solve(b)
     assert _through_memory(*skyline.arrays, b, 1).tobytes() == kernels.repeated_solves(skyline.arrays, b, 1).tobytes()
     reach, dofs = int(np.max(np.arange(A.shape[0]) - skyline.first)), np.arange(A.shape[0] // 4, 3 * A.shape[0] // 4, 7)
-    assert _columns(skyline.arrays, reach, dofs, 1).tobytes() == _columns(envelope.arrays, reach, dofs, 1).tobytes()
+    for d in dofs[::16]:  # the two ways give the same column and window
+        columns = [(np.zeros(A.shape[0]), np.zeros(2, dtype=np.int64)) for _ in range(2)]
+        for f, (g, window) in zip((skyline, envelope), columns):
+            kernels._column(f.arrays, reach, int(d), g, window)
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(*columns))
 
     def per_call(f, calls):
         times = []

@@ -158,21 +158,51 @@ def test_short_rows_padded_to_a_fixed_width_give_the_envelope_solve_bit_for_bit(
     np.testing.assert_allclose(K @ x, b, rtol=0, atol=1e-10 * max(1.0, np.abs(b).max()))
 
 
+def _envelope_column(f, reach, d, g, window):
+    """kernels._column as it was, in Python: every row over its envelope through memory, the same stops (the reference)."""
+    first, start, values, dinv = f.first, f.start, f.values, f.inverse_diagonal
+    g[window[0]:window[1]] = 0.0
+    g[d] = 1.0
+    peak, quiet, hi = 0.0, 0, len(g)
+    for i in range(d, len(g)):
+        s = g[i]
+        for j in range(max(first[i], d), i):
+            s -= values[start[i] - first[i] + j] * g[j]
+        g[i] = s = s * dinv[i]
+        peak = max(peak, abs(s))
+        quiet = quiet + 1 if abs(s) <= kernels.NEGLIGIBLE * peak else 0
+        if quiet > reach:
+            hi = i + 1
+            break
+    peak, quiet, lo = 0.0, 0, 0
+    for i in range(hi - 1, -1, -1):
+        g[i] = x = g[i] * dinv[i]
+        for j in range(first[i], i):
+            g[j] -= values[start[i] - first[i] + j] * x
+        peak = max(peak, abs(x))
+        quiet = quiet + 1 if i < d and abs(x) <= kernels.NEGLIGIBLE * peak else 0
+        if quiet > reach:
+            lo = max(i - reach, 0)
+            g[lo:i] = 0.0
+            break
+    window[:] = lo, hi
+
+
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), reach=st.integers(0, 12), coupling=st.floats(1e-3, 1.0))
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), reach=st.integers(0, 12), coupling=st.floats(-6.0, 0.0))
 def test_an_influence_column_with_short_rows_padded_is_the_envelope_column_bit_for_bit(seed, n, reach, coupling):
-    """_column's sweeps (short rows padded, their last values in locals, both stops) give the column and window of
-    the sweeps over every row's envelope, to the last bit, from any DOF, one column after another in the same arrays;
-    the column solves K g = e_d where it is kept (a weak coupling makes the tails negligible early)."""
+    """_column's sweeps (short rows padded, their last values in locals, both stops) give the column and window of the
+    sweeps over every row's envelope through memory, to the last bit, from any DOF, one column after another in the
+    same arrays; the column solves K g = e_d where it is kept (weak couplings, 10^coupling, make the tails negligible
+    early, so that both stops and the zeroing of the rows left unsolved are exercised)."""
     rng = np.random.default_rng(seed)
-    K, _, skyline = _random_envelope(rng, n, reach, coupling)
-    envelope = replace(skyline, short=np.zeros(n, dtype=bool))
+    K, _, skyline = _random_envelope(rng, n, reach, 10.0**coupling)
     width = int(np.max(np.arange(n) - skyline.first))
     g, h = np.zeros(n), np.zeros(n)
     window, window_envelope = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
-    for d in rng.integers(0, n, 4):
+    for d in (*rng.integers(0, n, 4), 0, n - 1):
         kernels._column(skyline.arrays, width, int(d), g, window)
-        kernels._column(envelope.arrays, width, int(d), h, window_envelope)
+        _envelope_column(skyline, width, int(d), h, window_envelope)
         assert g.tobytes() == h.tobytes() and np.array_equal(window, window_envelope)
         assert not np.any(g[: window[0]]) and not np.any(g[window[1]:])
         np.testing.assert_allclose(K @ g, np.eye(1, n, int(d))[0], rtol=0, atol=1e-12 * np.abs(K).max() * np.abs(g).max())

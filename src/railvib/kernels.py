@@ -180,11 +180,11 @@ def _column(f, reach, d, g, window):
     ``g`` is zero outside its window on entry and on return.
 
     The sweeps are :func:`_forward` and :func:`_backward`'s, short rows padded and the last values in
-    locals, with the stops: the forward one from row d (the rows above are zero, so the padding's
-    entries there add exact zeros), the backward one until the rows below d are quiet (the locals of
-    rows not yet solved then are partial sums as negligible as the quiet rows, zeroed with them).
-    The same column to the bit as over every row's envelope through memory (32.5 us a column on
-    Table 1 that way).
+    locals, with the stops: the forward one from row d (the rows before d are zero, so the padding's
+    entries there add exact zeros), the backward one until the rows before d are quiet (the locals of
+    the rows not yet solved are then dropped: rows [lo, i) are zeroed, those before lo never written).
+    The same column to the bit as over every row's envelope through memory, but for the sign of an
+    exact zero (an underflow to -0 can come back +0); that way took 30.8-34.8 us a column on Table 1.
     """
     first, start, values, dinv, short, padded = f
     g[window[0]:window[1]] = 0.0
