@@ -185,6 +185,8 @@ def _column(f, reach, d, g, window):
     the rows not yet solved are then dropped: rows [lo, i) are zeroed, those before lo never written).
     The same column to the bit as over every row's envelope through memory, but for the sign of an
     exact zero (an underflow to -0 can come back +0); that way took 30.8-34.8 us a column on Table 1.
+    The rows are written out here again rather than called: numba made a per-row function of the two
+    sweeps, even with ``inline="always"``, 4-7 times slower.
     """
     first, start, values, dinv, short, padded = f
     g[window[0]:window[1]] = 0.0

@@ -17,9 +17,6 @@ class Lazy(ModuleType):
     The attributes are those of the module at that first use: one set on the module later (not on its classes, which
     are the module's own objects) is not seen through the stand-in, nor one set on the stand-in by the module."""
 
-    def __init__(self, name: str):
-        super().__init__(name)
-
     def __getattr__(self, attribute: str):
         module = importlib.import_module(self.__name__)
         self.__dict__.update(module.__dict__)
