@@ -50,19 +50,28 @@ def on_line(case: Case, sleepers: int, cars: int = 1, start: float | None = None
                          "simulation.start_position": first, "simulation.end_position": first + travel})
 
 
-def window_floor(case: Case) -> dict:
-    """One back-substitution of the first window's factored K_eff inside numba [s], and the window's DOFs."""
+def against_floor(case: Case, rounds: int = 3) -> dict:
+    """Runs of ``case`` and its floor, one back-substitution of the first window's factored K_eff inside numba [s] (best
+    of 5 x 2000), alternated for ``rounds`` so that each round's ratio sees the machine as it was then (on a shared VM
+    the speed of both drifts by tens of per cent from minute to minute); the best run, the least floor, the rounds'
+    ratios (sorted), their median and the window's DOFs and sleepers."""
     tr, vehicle, p, _, windows = interaction._structures(case)
-    scheme = p.scheme
-    factor = numba_backend.SkylineCholesky.from_banded(newmark.BandedCholesky.of(newmark.effective_matrix(tr.K, tr.M, tr.C, scheme).tocsc()))
+    factor = numba_backend.SkylineCholesky.from_banded(newmark.BandedCholesky.of(newmark.effective_matrix(tr.K, tr.M, tr.C, p.scheme).tocsc()))
     b = np.random.default_rng(0).standard_normal(tr.ndof)
     kernels.repeated_solves(factor.arrays, b, 1)
-    times = []
-    for _ in range(5):
-        t = time.thread_time()
-        kernels.repeated_solves(factor.arrays, b, 2000)
-        times.append((time.thread_time() - t) / 2000)
-    return {"floor": min(times), "ndof": tr.ndof, "sleepers": windows.n}
+
+    def floor() -> float:
+        times = []
+        for _ in range(5):
+            t = time.thread_time()
+            kernels.repeated_solves(factor.arrays, b, 2000)
+            times.append((time.thread_time() - t) / 2000)
+        return min(times)
+
+    runs, floors = zip(*[(timed_run(case), floor()) for _ in range(rounds)])
+    ratios = sorted(r["per_step"] / f for r, f in zip(runs, floors))
+    return {**min(runs, key=lambda r: r["per_step"]), "floor": min(floors), "ratios": ratios, "ratio": float(np.median(ratios)),
+            "ndof": tr.ndof, "sleepers": windows.n}
 
 
 def long_line_case(length: float) -> Case:
@@ -136,16 +145,16 @@ def main(length: float) -> None:
     for n, r in rows.items():
         print(f"    window on {n:5d} sleepers:         {us(r['per_step'])}  ({r['per_step'] / whole['per_step']:.2f} x the whole 100-sleeper line)")
 
-    print(f"\n(b) Trains running {TRAVEL:g} m on the window of a 3400-sleeper line, per step (best of 3)")
+    print(f"\n(b) Trains running {TRAVEL:g} m on the window of a 3400-sleeper line, per step (best of 3, each run alternated with its floor)")
     car = best(on_line(case1, 3400, 1, start=400.0))
     trains = {}
     for cars in (8, 12):
         train_case = on_line(case1, 3400, cars, start=400.0)
-        trains[cars] = train = best(train_case, 3) | window_floor(train_case)
+        trains[cars] = train = against_floor(train_case)
         print(f"    {cars:2d} cars, {4 * cars} wheels: window of {train['sleepers']} sleepers, {train['ndof']} DOFs; per step {us(train['per_step'])} "
-              f"= {train['per_step'] / train['floor']:.2f} floors (one back-substitution inside numba {us(train['floor']).strip()}; "
-              f"{train['mean_iterations']:.2f} iterations/step, {train['column_solves'] / train['steps']:.2f} column solves/step); "
-              f"per wheel {us(train['per_step'] / (4 * cars)).strip()}")
+              f"({train['mean_iterations']:.2f} iterations/step, {train['column_solves'] / train['steps']:.2f} column solves/step), "
+              f"per wheel {us(train['per_step'] / (4 * cars)).strip()}; floor (one back-substitution inside numba) {us(train['floor']).strip()}; "
+              f"each run over the floor after it {', '.join(f'{r:.2f}' for r in train['ratios'])}: median {train['ratio']:.2f} floors")
     print(f"    one car on the same line {us(car['per_step'])}: per wheel {us(car['per_step'] / 4).strip()}; "
           f"one car on the 100-sleeper whole line: per wheel {us(whole['per_step'] / 4).strip()}")
     train = trains[8]
@@ -176,8 +185,8 @@ def main(length: float) -> None:
     print("\nGoals")
     worst = max(r["per_step"] for r in rows.values()) / whole["per_step"]
     print(f"    window within 1.2x of a 100-sleeper whole line:  {worst:.2f}x            {verdict(worst <= 1.2)}")
-    print(f"    8-car train within 2x of its floor:              {train['per_step'] / train['floor']:.2f}x            "
-          f"{verdict(train['per_step'] / train['floor'] <= 2)}")
+    print(f"    8-car train within 2x of its floor:              {train['ratio']:.2f}x            "
+          f"{verdict(train['ratio'] <= 2)} (the median of the rounds)")
     for cars, t in trains.items():
         ratio = t["per_step"] / cars / whole["per_step"]
         print(f"    {4 * cars} wheels at the single car's cost per wheel:     {ratio:.2f}x            {verdict(ratio <= 1.2)}")

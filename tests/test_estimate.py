@@ -28,11 +28,12 @@ def test_the_estimate_counts_the_rows_and_bytes_the_run_records():
 
 def test_table1_estimate_is_one_line_with_steps_memory_and_time():
     """Case 1: 27 334 steps on 3172 DOFs, 27 335 rows of 531 values (432, and the 99 forces into the ground), ~119 MB and
-    ~1.3 s (7.5 ns per DOF and 0.8 us per wheel and step, and 0.5 s of set-up)."""
+    ~2.2 s (14 ns per DOF and 4 us per wheel and step, and 0.5 s of set-up: Case 1 measured 1.9-2.8 s in fresh
+    processes on the machine the constants were measured on)."""
     e = interaction.estimate_case(presets.load("case1"))
     assert (e.steps, e.dofs, e.rows, e.values) == (27334, 3172, 27335, 531)
-    assert e.memory == pytest.approx(119e6, rel=0.02) and 1.0 < e.seconds < 2.0
-    assert e.line() == "estimate: 27334 steps on 3172 DOFs, recording 27335 rows of 531 values (every 1), 119 MB of memory, about 1.3 s"
+    assert e.memory == pytest.approx(119e6, rel=0.02) and 1.5 < e.seconds < 3.0
+    assert e.line() == "estimate: 27334 steps on 3172 DOFs, recording 27335 rows of 531 values (every 1), 119 MB of memory, about 2.2 s"
 
 
 def refused(time_step: float, pattern: str):

@@ -26,20 +26,20 @@ from .config import Case, ConfigError
 from .spool import BUFFER_ROWS
 
 COST_PER_DOF_STEP = {
-    ("fast", "numba"): 7.5e-9,
+    ("fast", "numba"): 14e-9,
     ("fast", "numpy"): 230e-9,
     ("paper", "numba"): 300e-9,
     ("paper", "numpy"): 620e-9,
 }
 """Time per track DOF per time step [s], by (simulation.solver, simulation.backend): `make bench`,
-Table 1 (3172 DOFs), CPU time of one core; the paper's solver at its 7.8 fixed-point iterations per step. The numba
-backend's, measured before the factor's short rows were padded (14 and 370 ns), times what padding saved side by side
-(0.53 and 0.8, docs/performance.md)."""
+Table 1 (3172 DOFs), CPU time of one core; the paper's solver at its 7.8 fixed-point iterations per step. The fast
+numba solver's with :data:`COST_PER_WHEEL_STEP`, from Case 1 (3172 DOFs, 4 wheels) and the 8-car train on its window
+(9252 DOFs, 32 wheels, benchmarks/window.py) run alternately in one process, four rounds (2026-12-21, 58-67 and
+243-316 us per step): 13.4-15.7 ns per DOF and 3.6-6.0 us per wheel."""
 
-COST_PER_WHEEL_STEP = {("fast", "numba"): 0.8e-6}
-"""Time per wheel per time step [s] beside the DOFs' (the gathers, columns and contact Newton of the wheels): `make
-bench` (benchmarks/window.py), an 8-car train (32 wheels) on its 9252-DOF window against Case 1's car: 84-120 DOFs'
-worth; 0 where not measured."""
+COST_PER_WHEEL_STEP = {("fast", "numba"): 4e-6}
+"""Time per wheel per time step [s] beside the DOFs' (the gathers, columns and contact Newton of the wheels, the rail
+profile and shape functions under them); 0 where not measured. Measured with :data:`COST_PER_DOF_STEP`."""
 
 COST_PER_COSINE = 2.5e-9
 """Time to evaluate one cosine of the rail profile under one wheel at one step [s] (`make bench`)."""
