@@ -190,7 +190,8 @@ def main(length: float) -> None:
     for cars, t in trains.items():
         ratio = t["per_step"] / cars / whole["per_step"]
         print(f"    {4 * cars} wheels at the single car's cost per wheel:     {ratio:.2f}x            {verdict(ratio <= 1.2)}")
-    print(f"    2 km, 8 cars under 1 GB:                         {line['peak_mb']:.0f} MB           {verdict(line['peak_mb'] < 1024)}")
+    print(f"    {length / 1000:g} km, 8 cars under 1 GB:{' ' * (26 - len(f'{length / 1000:g}'))}{line['peak_mb']:.0f} MB           "
+          f"{verdict(line['peak_mb'] < 1024)}")
     print(f"    faster than real time (the aim):                 {per_second:.2f} s per s       {verdict(per_second < 1)}")
 
 
