@@ -197,13 +197,39 @@ def test_carrying_to_the_same_window_changes_nothing():
 
 
 def test_auto_margin_is_twelve_decay_lengths_of_the_static_deflection():
-    """margin = 12 / beta, beta^4 = k / (4 EI) with k the supports in series per metre: Case 1, k = 1 / (1/k_p + 1/k_b + 1/k_f)
-    / spacing."""
+    """margin = 12 max(1 / beta, L_b): beta^4 = k / (4 EI) with k the supports in series per metre (Case 1, k = 1 / (1/k_p
+    + 1/k_b + 1/k_f) / spacing: 1/beta = 0.679 m), and L_b the ballast blocks' decay along their shear links k_s on the
+    subgrade k_f alone, spacing / arccosh(1 + k_f / (2 k_s)) = 0.682 m, the longer on Case 1's track."""
     case = line(values=AUTO)
     k = 1.0 / (1 / 26.5e7 + 1 / 24e7 + 1 / 7.68e7) / 0.65
     beta = (k / (4 * 2.07e11 * 1884e-8)) ** 0.25
-    assert window.margin(case) == pytest.approx(12.0 / beta, rel=1e-12)
+    blocks = 0.65 / np.arccosh(1 + 7.68e7 / (2 * 7.84e7))
+    assert window.ballast_decay_length(case) == pytest.approx(blocks, rel=1e-12) and 1 / beta < blocks < 1.01 / beta
+    assert window.margin(case) == pytest.approx(12.0 * blocks, rel=1e-12)
     assert window.margin(case.replace({"simulation.window": 20.0})) == 20.0
+    assert window.ballast_decay_length(case.replace({"ballast.shear_stiffness": 0.0})) == 0.0
+    assert window.margin(case.replace({"ballast.shear_stiffness": 0.0})) == pytest.approx(12.0 / beta, rel=1e-12)
+
+
+SOFT = [{"x_start": 20.0, "x_end": 110.0, "pad_stiffness": 30e6, "ballast_stiffness": 20e6, "subgrade_stiffness": 5e6}]
+"""A soft stretch the whole run stands on: its subgrade 5 MN/m under the blocks' 78.4 MN/m shear links."""
+
+
+def test_on_a_soft_zone_the_auto_margin_is_the_zones_and_keeps_the_contact_forces_within_a_thousandth_of_the_static_load():
+    """The auto margin is the longest over the base track and each zone's: on SOFT the blocks' decay along their shear
+    links, 0.65 / arccosh(1 + 5e6 / (2 * 7.84e7)) = 2.58 m, against 0.68 m on the base track. The car on it stays within
+    1e-3 of the static load of the whole line's contact forces with it (4.9e-5), and not with the base track's 8.15 m
+    (4.9e-3: the response in the soft blocks reaches the window's ends)."""
+    case = line(values={"zone": SOFT})
+    soft = window.zone_track(case, case.zone[0].overrides)
+    assert soft.subgrade.stiffness == 5e6 and soft.ballast.vertical_stiffness == 20e6 and soft.pad.stiffness == 30e6
+    assert window.auto_margin(case) == pytest.approx(12 * 0.65 / np.arccosh(1 + 5e6 / (2 * 7.84e7)), rel=1e-12) == pytest.approx(30.97, abs=0.01)
+    assert window.auto_margin(line()) == pytest.approx(8.18, abs=0.01)
+    whole = interaction.simulate(case)
+    error = {m: np.abs(interaction.simulate(case.replace({"simulation.window": m})).contact_force.values - whole.contact_force.values).max()
+             for m in ("auto", window.auto_margin(line()))}
+    static = whole.static_load.values.max()
+    assert error["auto"] < 1e-3 * static < error[window.auto_margin(line())]
 
 
 def test_on_slab_track_the_auto_margin_grows_as_the_slabs_waves_decay_more_slowly():
@@ -278,12 +304,12 @@ def test_a_bad_window_is_one_line_naming_it_and_what_it_may_be(value):
 
 
 def test_a_margin_shorter_than_the_auto_one_is_warned_with_the_auto_one():
-    """Case 1's auto margin is 12 / beta = 8.15 m: 0.5 m (whose window misses the whole line's contact force by tens of per
-    cent of the static load) is warned naming the key, the value and the 8.15 m; 9 m and 'auto' are not."""
+    """Case 1's auto margin is 8.18 m: 0.5 m (whose window misses the whole line's contact force by tens of per cent of
+    the static load) is warned naming the key, the value and the 8.18 m; 9 m and 'auto' are not."""
     from railvib import plausibility
 
     short = [str(f) for f in plausibility.check(line(values={"simulation.window": 0.5}, points=())) if f.key == "simulation.window"]
-    assert len(short) == 1 and short[0].startswith("simulation.window = 0.5 m: typical >= 8.15 m;")
+    assert len(short) == 1 and short[0].startswith("simulation.window = 0.5 m: typical >= 8.18 m;")
     for fine in (9.0, "auto"):
         assert not [f for f in plausibility.check(line(values={"simulation.window": fine}, points=())) if f.key == "simulation.window"]
     whole = presets.load("floating-slab").replace({"simulation.window": 30.0})  # 99 sleepers, a window of 131: run whole

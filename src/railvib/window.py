@@ -24,8 +24,9 @@ floating slab from 3.9e-3 to 3.2e-4 (docs/window.md).
 The margin (``window = 'auto'``) is where the track's response to the train has decayed:
 the static deflection of an infinite beam on its supports falls as exp(-beta x) cos(beta x)
 (beta^4 = k / 4 EI, k the track's support stiffness per metre); the window keeps
-:data:`DECAY_LENGTHS` of 1/beta beyond the wheels, at least :data:`SHORTEST` m (:data:`SLAB_SHORTEST` on slab track).
-docs/window.md shows the error against the whole line.
+:data:`DECAY_LENGTHS` of 1/beta beyond the wheels, or of the ballast blocks' decay length along their shear links
+where that is longer (a soft subgrade), at least :data:`SHORTEST` m (:data:`SLAB_SHORTEST` on slab track), the most
+over the base track and every zone's. docs/window.md shows the error against the whole line.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from .config import Case, ConfigError
 from .layers import bay_chain, bearing_positions, slab_support_per_metre
 from .lazy import xr
 from .outputs import Observation, Observed
+from .track_config import ZONE_FIELDS
 
 ABSORBING = 1.0 / 3.0
 """Share of the margin at each of the window's ends that absorbs the track's waves (:func:`absorbing_ends`); the line's
@@ -56,7 +58,8 @@ SHIFT = 8
 """Sleepers the window moves at once: each move costs O(DOFs) and a call of the solver's run."""
 
 DECAY_LENGTHS = 12.0
-"""Margin of the 'auto' window beyond the wheels, in decay lengths 1/beta of the track's static deflection."""
+"""Margin of the 'auto' window beyond the wheels, in decay lengths of the track's static deflection: the rail's 1/beta
+or, where longer, the ballast blocks' along their shear links (:func:`ballast_decay_length`)."""
 
 SHORTEST = 8.0
 """Smallest margin of the 'auto' window [m]."""
@@ -100,10 +103,41 @@ def margin(case: Case) -> float:
 
 def auto_margin(case: Case) -> float:
     """The 'auto' margin [m]: DECAY_LENGTHS / beta, at least :data:`SHORTEST`; on slab track at least :data:`SLAB_SHORTEST`
-    and :func:`slab_margin`."""
+    and :func:`slab_margin`; the largest over the base track and the track of every [[zone]] (:func:`zone_track`), as
+    the window may hold the train on any of them (a soft zone's response decays over a longer length)."""
+    return max(_margin_of(track) for track in (case, *(zone_track(case, zone.overrides) for zone in case.zone)))
+
+
+def _margin_of(case: Case) -> float:
     if case.track.form == "slab":
         return max(SLAB_SHORTEST, slab_margin(case), DECAY_LENGTHS / decay_wavenumber(case))
-    return max(SHORTEST, DECAY_LENGTHS / decay_wavenumber(case))
+    return max(SHORTEST, DECAY_LENGTHS * max(1.0 / decay_wavenumber(case), ballast_decay_length(case)))
+
+
+def ballast_decay_length(case: Case) -> float:
+    """The length [m] over which the ballast blocks' static deflection falls by e along their shear links, 0 without
+    links: the blocks as a chain, k_s between neighbours, on the springs below them (mat, subgrade) in series, k_f,
+    alone (the sleeper above only stiffens a block): e^(-mu) per sleeper spacing, cosh mu = 1 + k_f / (2 k_s). On a
+    soft subgrade (a zone) this is longer than the rail's 1/beta: 2.4 m for k_f = 5e6 and Table 1's k_s = 7.84e7 N/m,
+    against 0.63 m on Table 1's own subgrade and 1/beta = 0.68 m."""
+    ballast = case.ballast
+    if case.track.form == "slab" or ballast.mass <= 0 or ballast.shear_stiffness <= 0:
+        return 0.0
+    below = [case.subgrade.stiffness] + ([case.ballast_mat.stiffness] if case.ballast_mat is not None else [])
+    k_f = 1.0 / sum(1.0 / k for k in below)
+    return case.sleeper.spacing / math.acosh(1.0 + k_f / (2.0 * ballast.shear_stiffness))
+
+
+def zone_track(case: Case, overrides: dict[str, float]) -> Case:
+    """``case`` with a [[zone]]'s ``overrides`` (by :data:`railvib.track_config.ZONE_FIELDS` name) as its base track's
+    values: the track the zone's sleepers stand on, for its decay. A zone's ballast stiffness replaces Eq. (5)'s."""
+    sections: dict = {}
+    for name, value in overrides.items():
+        spec = ZONE_FIELDS[name]
+        table = spec.table or spec.layer
+        update = {spec.field: value} | ({"zhai": None} if table == "ballast" and spec.field == "stiffness" else {})
+        sections[table] = sections.get(table, getattr(case, table)).model_copy(update=update)
+    return case.model_copy(update=sections)
 
 
 def slab_margin(case: Case) -> float:
