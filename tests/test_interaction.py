@@ -6,7 +6,7 @@ import xarray as xr
 from _cases import case, short_case1
 from typer.testing import CliRunner
 
-from railvib import interaction
+from railvib import interaction, post
 from railvib.cli import app
 from railvib.config import ConfigError, dump_toml
 
@@ -68,6 +68,17 @@ def test_wheels_off_the_rail_are_refused_with_the_valid_range():
         interaction.simulate(case(short_case1(start_position=5.0)))
     with pytest.raises(ConfigError, match="simulation.end_position"):
         interaction.simulate(case(short_case1(end_position=30.0)))
+
+
+def test_a_recording_interval_longer_than_the_run_is_refused_and_one_row_has_its_interval():
+    """output.every above the run's steps would record the start alone: refused naming the steps; every = steps records
+    the start and the end, whose sample interval is every x time_step (also read from the attributes of one row)."""
+    c = case(short_case1(end_position=19.2))
+    steps = interaction.estimate_case(c).steps
+    with pytest.raises(ConfigError, match=rf"output.every = {steps + 1}: must be <= the run's {steps} steps"):
+        interaction.simulate(c.replace({"output.every": steps + 1}))
+    ds = interaction.simulate(c.replace({"output.every": steps}))
+    assert ds.sizes["time"] == 2 and post.sample_interval(ds) == steps * c.simulation.time_step == post.sample_interval(ds.isel(time=[0]))
 
 
 def test_cli_run_writes_results_and_plot_draws_figures(tmp_path):

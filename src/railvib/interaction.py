@@ -70,6 +70,9 @@ def plan(case: Case, track: track_model.Track, vehicle: vehicle_model.VehicleMod
     if case.rail_defect:
         rail_defects.check_run(case, vehicle.wheel_radius, vehicle.wheel_offset)
     steps = math.ceil((sim.end_position - sim.start_position) / (sim.speed * sim.time_step) - 1e-9)
+    if case.output.every > steps:
+        raise ConfigError(f"output.every = {case.output.every}: must be <= the run's {steps} steps (a row is recorded every 'every' steps: "
+                          "more would record the start alone)")
     omega = highest_pulsation(track, vehicle, case.contact.hertz_coefficient)
     linear = newmark.Scheme.named("linear-acceleration", sim.time_step)
     limit = linear.critical_step(omega)

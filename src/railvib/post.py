@@ -236,8 +236,11 @@ def sleeper_passing_frequency(ds: xr.Dataset) -> float:
 
 
 def sample_interval(ds: xr.Dataset) -> float:
-    """Time between recorded samples [s] (time_step x output.every)."""
-    return float(ds.time.values[1] - ds.time.values[0])
+    """Time between recorded samples [s] (time_step x output.every): the first two rows' times, or of a run that
+    recorded one row, its attributes."""
+    if ds.sizes["time"] > 1:
+        return float(ds.time.values[1] - ds.time.values[0])
+    return float(ds.attrs["time_step"]) * int(ds.attrs.get("recorded_every", 1))
 
 
 def amplitude_spectrum(signal: np.ndarray, dt: float, window: str = "boxcar") -> tuple[np.ndarray, np.ndarray]:
