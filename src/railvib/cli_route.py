@@ -52,6 +52,9 @@ def route_command(
         start = frame[frame.start_transient]
         typer.echo(f"  the train stood on {start.segment_start_m.iloc[0]:g}-{start.segment_end_m.iloc[-1]:g} m at the start: those segments "
                    "hold its start-up transient (start_transient in the CSV) and are left out of the largest values below")
+    if settled.empty:
+        typer.echo("  no segment that a wheel entered is past the start-up transient, so no largest values: run the train beyond "
+                   "where it stood at the start")
     for column, label, scale, unit in _PRINTED:
         if column in settled and (where := _where(settled, column)):
             typer.echo(f"  largest {label:22s} {np.nanmax(settled[column]) * scale:10.4g} {unit:5s} {where}")

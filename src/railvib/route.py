@@ -234,6 +234,7 @@ def statistics(ds: xr.Dataset, segment: float = SEGMENT):
 
 
 def settled(frame):
-    """The rows of :func:`statistics` past the start-up transient (``start_transient`` False); all rows if none is."""
-    rest = frame[~frame["start_transient"]]
-    return rest if len(rest) else frame
+    """The rows of :func:`statistics` that a wheel entered past the start-up transient (``start_transient`` False, a
+    contact force): where the largest values are looked for; none if the train did not roll past where it stood at t = 0
+    (a segment behind it, which no wheel entered, may hold the start's transient too)."""
+    return frame[~frame["start_transient"] & frame["contact_force_max_n"].notna()]
