@@ -13,10 +13,14 @@ from .plots import Target, _pyplot, _save
 from .route import settled
 
 _SLEEPER_PANELS = (
-    ("sleeper deflection [mm]", 1e3, (("sleeper_deflection_max_m", "sleeper, max"),)),
-    ("acceleration [m/s²]", 1.0, (("sleeper_acceleration_max_m_s2", "sleeper, max"),
-                                  ("rail_acceleration_max_m_s2", "rail above a sleeper, max"))),
+    ("sleeper deflection [mm]", 1e3, "sleeper_deflection_max_m"),
+    ("sleeper acceleration [m/s²]", 1.0, "sleeper_acceleration_max_m_s2"),
+    ("rail acceleration\nabove a sleeper [m/s²]", 1.0, "rail_acceleration_max_m_s2"),
+    ("force into the ground [kN]", 1e-3, "ground_force_max_n"),
 )
+"""The panels below the contact force, each of the segments' largest value where the results have it: (label, factor to
+the plotted unit, column). One each: the rail's accelerations are ten times the sleeper's, which on a shared axis were
+flat."""
 
 
 def highest_load(frame) -> int | None:
@@ -28,22 +32,22 @@ def highest_load(frame) -> int | None:
 
 def route_figure(frame, path: Target = None, title: str = "") -> Any:
     """Per segment along the line (x [m]): the contact force maximum and 95th percentile of all wheels [kN], and below
-    it the sleeper deflection maxima [mm] and the sleeper (and rail) acceleration maxima [m/s²], as steps over each
-    segment; the segment with the highest contact force is shaded on every axis and its maximum labelled, the
+    it the largest sleeper deflection [mm], sleeper and rail acceleration [m/s²] and force into the ground [kN] of its
+    sleepers (:data:`_SLEEPER_PANELS`, each where at least half the segments the wheels entered have it: a whole line's
+    run has the rail's acceleration at its observation points alone), as steps over each segment; the segment with the highest contact force is shaded on every axis and its maximum labelled, the
     segments the train stood on at the start (its start-up transient) hatched grey."""
     plt = _pyplot()
-    panels = [p for p in _SLEEPER_PANELS if any(c in frame for c, _ in p[2])]
-    fig, axes = plt.subplots(1 + len(panels), 1, figsize=(10, 2.6 * (1 + len(panels)) + 0.6), sharex=True, squeeze=False)
+    entered = max(int(frame["contact_force_max_n"].notna().sum()), 1)
+    panels = [p for p in _SLEEPER_PANELS if p[2] in frame and 2 * frame[p[2]].notna().sum() >= entered]
+    fig, axes = plt.subplots(1 + len(panels), 1, figsize=(10, 2.2 * (1 + len(panels)) + 0.8), sharex=True, squeeze=False)
     axes = axes[:, 0]
     edges = np.append(frame["segment_start_m"].to_numpy(), frame["segment_end_m"].to_numpy()[-1])
     force = axes[0]
     force.stairs(frame["contact_force_max_n"] / 1e3, edges, baseline=None, lw=1.6, label="maximum")
     force.stairs(frame["contact_force_p95_n"] / 1e3, edges, baseline=None, lw=1.2, ls="--", label="95th percentile")
     force.set_ylabel("contact force [kN]")
-    for ax, (label, scale, columns) in zip(axes[1:], panels):
-        for column, name in columns:
-            if column in frame:
-                ax.stairs(frame[column] * scale, edges, baseline=None, lw=1.4, label=name)
+    for ax, (label, scale, column) in zip(axes[1:], panels):
+        ax.stairs(frame[column] * scale, edges, baseline=None, lw=1.4, label="maximum over the segment's sleepers")
         ax.set_ylabel(label)
     transient = frame["start_transient"].to_numpy()
     if transient.any():
