@@ -239,7 +239,8 @@ def test_results_without_wheel_positions_are_refused():
 
 def test_route_command_writes_the_csv_and_the_figure_and_refuses_a_bad_segment_in_one_line(tmp_path, flat):
     """railvib route: one CSV row per segment (columns with units), the PNG, where the loads are highest; a bad segment or
-    results without wheel_x are one 'error:' line and exit status 2."""
+    results without wheel_x are one 'error:' line and exit status 2 (so is a segment that would cut the line into more than
+    MOST_SEGMENTS); a segment shorter than the sleeper spacing is warned."""
     results = resultfile.write(flat, tmp_path / "flat.nc")
     out, png = tmp_path / "route" / "route.csv", tmp_path / "route.png"
     result = runner.invoke(app, ["route", str(results), "--out", str(out), "--plot", str(png), "--segment", "2"])
@@ -252,6 +253,10 @@ def test_route_command_writes_the_csv_and_the_figure_and_refuses_a_bad_segment_i
         result = runner.invoke(app, ["route", str(results), "--out", str(out), "--segment", segment])
         assert result.exit_code == 2 and result.stderr.count("\n") == 1
         assert result.stderr.startswith(f"error: segment = {segment}: must be > 0 and <= the line's length 19.5 m")
+    result = runner.invoke(app, ["route", str(results), "--out", str(out), "--segment", "1e-6"])  # 2e7 segments: refused before any is made
+    assert result.exit_code == 2 and result.stderr == f"error: segment = 1e-06: must be >= 0.000195 m, at most {route.MOST_SEGMENTS} segments of the line's 19.5 m\n"
+    result = runner.invoke(app, ["route", str(results), "--out", str(out), "--segment", "0.2"])
+    assert result.exit_code == 0 and result.stderr.startswith("warning: segment = 0.2 m: typical >= the sleeper spacing 0.65 m;")
     bare = resultfile.write(flat.drop_vars("wheel_x"), tmp_path / "bare.nc")
     result = runner.invoke(app, ["route", str(bare), "--out", str(out)])
     assert result.exit_code == 2 and result.stderr.startswith("error: wheel_x: missing") and result.stderr.count("\n") == 1

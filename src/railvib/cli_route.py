@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from . import route
+from . import post, route
 from .cli import _load_results, app, fail, output_path, write_csv
 from .cli_forms import _figure
 
@@ -45,6 +45,10 @@ def route_command(
         frame = route.statistics(ds, segment)
     except ValueError as exc:
         fail(str(exc))
+    spacing = post.sleeper_spacing(ds)
+    if segment < spacing:
+        typer.echo(f"warning: segment = {segment:g} m: typical >= the sleeper spacing {spacing:g} m; a segment without a sleeper has no "
+                   "sleeper values", err=True)
     write_csv(frame, out, float_format="%.9g")
     typer.echo(f"{len(frame)} segments of {segment:g} m from {frame.segment_start_m.iloc[0]:g} to {frame.segment_end_m.iloc[-1]:g} m")
     settled = route.settled(frame)

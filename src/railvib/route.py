@@ -25,6 +25,10 @@ from .post import largest, smallest
 SEGMENT = 10.0
 """Default segment length [m]."""
 
+MOST_SEGMENTS = 100_000
+"""Most segments a line is cut into: 10 cm segments of 10 km; each holds its rows of every wheel's samples, and a
+segment of micrometres (a slip of the unit) would ask for more memory than a machine has."""
+
 PERCENTILES = (50, 95, 99)
 """Percentiles of the contact force per segment [%]."""
 
@@ -136,13 +140,17 @@ def segment_edges(sleeper_x: np.ndarray, segment: float = SEGMENT) -> np.ndarray
     last sleeper); the last segment is the remainder.
 
     Raises:
-        ValueError: segment <= 0 or longer than the line (its rail length, one spacing per sleeper).
+        ValueError: segment <= 0, longer than the line (its rail length, one spacing per sleeper) or cutting it into more
+            than :data:`MOST_SEGMENTS`.
     """
     spacing = float(sleeper_x[1] - sleeper_x[0]) if len(sleeper_x) > 1 else 0.0
     start, end = float(sleeper_x[0]), float(sleeper_x[-1]) + 0.5 * spacing
     line = end - start + 0.5 * spacing
     if not 0 < segment <= line:
         raise ValueError(f"segment = {segment:g}: must be > 0 and <= the line's length {line:.6g} m")
+    if line / segment > MOST_SEGMENTS:
+        raise ValueError(f"segment = {segment:g}: must be >= {line / MOST_SEGMENTS:.3g} m, at most {MOST_SEGMENTS} segments of the "
+                         f"line's {line:.6g} m")
     inner = start + segment * np.arange(1, int(np.ceil((end - start) / segment - 1e-9)))
     return np.array([start, *inner, end])
 
