@@ -189,10 +189,28 @@ def every_kind_of_table():
     d = base("ballast.zhai")
     d["title"] = 'quote " backslash \\ newline \n end'
     car = d.pop("vehicle")
-    d["train"] = {"cars": [dict(car, gap=1.5), car]}
+    d["train"] = {"cars": [car, dict(car, gap=1.5)]}
     d["wheel_defect"] = [{"type": "flat", "wheel": 1, "length": 0.05, "depth": 1e-3}, {"type": "polygon", "wheel": 2, "order": 3, "amplitude": 1e-4}]
     d["zone"] = [{"first_sleeper": 3, "last_sleeper": 5, "pad_stiffness": 1e8, "name": "soft"}, {"x_start": 10.0, "x_end": 12.0, "gap": 1e-4}]
     return parse_config(d)
+
+
+@pytest.mark.parametrize("train, message", [
+    ({"count": 3}, "train: count = 3: has no effect with the 2 [[train.cars]], which replace count, gap and [vehicle]"),
+    ({"gap": 4.0}, "train: gap = 4: has no effect with the 2 [[train.cars]]"),
+    ({"gaps": (1.5, 0.0)}, "train: cars.1.gap = 0: must be > 0, the distance from the last wheel of the car ahead"),
+])
+def test_explicit_cars_refuse_what_they_would_ignore_and_two_wheels_on_one_spot(train, message):
+    """[[train.cars]] replace count, gap and [vehicle]: a count or gap given beside them would be silently ignored, and a
+    car's gap of 0 puts its first wheel on the last of the car ahead; each is one line naming the field (the first
+    car's gap, with no car ahead, is not checked)."""
+    d = base("ballast.zhai")
+    car = d.pop("vehicle")
+    gaps = train.pop("gaps", (0.0, 1.5))
+    d["train"] = {"cars": [dict(car, gap=g) for g in gaps], **train}
+    with pytest.raises(ConfigError) as err:
+        parse_config(d)
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
 
 
 def test_dump_toml_reads_back_equal_with_every_kind_of_table():

@@ -101,7 +101,21 @@ class Train(Section):
 
     count: int = Field(1, ge=1, le=100, description="number of identical cars built from [vehicle]")
     gap: float = Field(2.5, gt=0, lt=1e3, description="distance between the last wheel of a car and the first wheel of the next [m]")
-    cars: list[TrainCar] = Field(default_factory=list, description="explicit cars, leading first; replaces count and [vehicle]")
+    cars: list[TrainCar] = Field(default_factory=list, description="explicit cars, leading first; replaces count, gap and [vehicle]")
+
+    @model_validator(mode="after")
+    def _cars_or_copies(self) -> Train:
+        # with an explicit list, count and gap would be ignored; compared with their defaults, since a resolved case
+        # (a results file's config_toml, Case.replace) states every field
+        if self.cars:
+            for name in ("count", "gap"):
+                if getattr(self, name) != type(self).model_fields[name].default:
+                    raise ValueError(f"{name} = {getattr(self, name):g}: has no effect with the {len(self.cars)} [[train.cars]], "
+                                     "which replace count, gap and [vehicle]; give each car's gap instead")
+            for i, car in enumerate(self.cars[1:], start=1):
+                if car.gap <= 0:
+                    raise ValueError(f"cars.{i}.gap = {car.gap:g}: must be > 0, the distance from the last wheel of the car ahead")
+        return self
 
 
 class Simulation(Section):
