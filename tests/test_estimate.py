@@ -1,6 +1,7 @@
 """estimate: a run's steps, memory and time before its first step, and the refusal of a run that would not fit in memory."""
 
 import tracemalloc
+from dataclasses import replace
 
 import pytest
 from _cases import case, short_case1
@@ -102,7 +103,6 @@ def test_physical_memory_is_known_here():
 def test_a_spooled_recording_counts_its_buffer_and_times_only():
     """Case 1 at dt = 1e-7 spooled: in memory one buffer of rows (spool.BUFFER_ROWS) and 8 B of time per row, the
     tables; it fits (1.22 GB) where the same run in memory (70 GB) is refused; the estimate line says what goes to disk."""
-    from dataclasses import replace
 
     from railvib import spool
 
@@ -114,6 +114,28 @@ def test_a_spooled_recording_counts_its_buffer_and_times_only():
     with pytest.raises(ConfigError, match="^output.every = 1: "):
         estimate.require_memory(table1(time_step=1e-7), memory, total=16 * 10**9)
     assert "1.22 GB of memory (the recording's 70.4 GB spooled to disk)" in spooled.line()
+
+
+def test_a_spooled_run_larger_than_the_free_disk_is_refused_naming_the_every_that_fits(tmp_path, monkeypatch):
+    """Case 1 at dt = 1e-7 spooled: its 70.4 GB spool and up to 35.2 GB of results file on a disk with 50 GB free is
+    refused before the first step, naming the least output.every that fits (it fits, the one before does not); in
+    memory the disk is not asked; `railvib run --spool` says it in one line, exit status 2."""
+    from typer.testing import CliRunner
+
+    from railvib.cli import app
+
+    e = replace(interaction.estimate_case(table1(time_step=1e-7)), spooled=True)
+    assert estimate.disk_bytes(e) == e.recording_bytes * 3 // 2 and estimate.disk_bytes(replace(e, spooled=False)) == 0
+    with pytest.raises(ConfigError, match=r"^output.every = 1: the recording's 70.4 GB spooled beside the results .* need 106 GB of disk, "
+                                          r"more than the 50 GB free there; use output.every >= \d+, ") as err:
+        estimate.require_disk(e, tmp_path, free=50 * 10**9)
+    every = int(str(err.value).split("output.every >= ")[1].split(",")[0])
+    assert estimate.disk_bytes(e.with_every(every)) <= 50e9 < estimate.disk_bytes(e.with_every(every - 1))
+    estimate.require_disk(replace(e, spooled=False), tmp_path, free=0)
+    monkeypatch.setattr(estimate.shutil, "disk_usage", lambda folder: type("usage", (), {"free": 1000})())
+    result = CliRunner().invoke(app, ["run", "--example", "case1", "--spool", "--out", str(tmp_path / "r.nc")])
+    assert result.exit_code == 2 and result.stderr.startswith("error: output.every = 1: the recording's ") and result.stderr.count("\n") == 1
+    assert "more than the 1 kB free there" in result.stderr and not (tmp_path / "r.nc").exists()
 
 
 def test_a_windowed_run_counts_the_kept_histories_without_tables():

@@ -362,7 +362,7 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
     from .interaction import simulate
     from .newmark import SolverError
 
-    before, spooled = _before_run(case, strict, spool)
+    before, spooled = _before_run(case, strict, spool, out.parent)
     if case.simulation.window is None and window.chosen(case) == "auto":
         say(f"window: 'auto', the default on a line of more than {window.LONG_LINE} sleepers ({case.sleeper.count}): only the track "
             "around the train is modelled (docs/window.md); give simulation.window = 'off' for the whole line")
@@ -423,10 +423,11 @@ def _warn(findings: list[str], strict: bool) -> None:
         typer.echo(f"warning: {f}", err=True)
 
 
-def _plausible(case: Case, spool: bool | None = None):
-    """The run's :class:`railvib.estimate.Estimate` and its plausibility warnings; a run too large for memory is refused
-    (one line, exit 2). The estimate is of a spooled run with ``spool``, or by default when the recording would take
-    more than :data:`railvib.estimate.SPOOL_ABOVE`."""
+def _plausible(case: Case, spool: bool | None = None, folder: Path | None = None):
+    """The run's :class:`railvib.estimate.Estimate` and its plausibility warnings; a run too large for memory, or spooled
+    and too large for the disk of ``folder`` (where its results go), is refused (one line, exit 2). The estimate is of a
+    spooled run with ``spool``, or by default when the recording would take more than
+    :data:`railvib.estimate.SPOOL_ABOVE`."""
     from dataclasses import replace
 
     from . import estimate, plausibility
@@ -437,15 +438,17 @@ def _plausible(case: Case, spool: bool | None = None):
         if cost.recording_bytes > SPOOL_ABOVE if spool is None else spool:
             cost = replace(cost, spooled=True)
         estimate.require_memory(case, cost)
+        if folder is not None:
+            estimate.require_disk(cost, folder)
         return cost, [str(f) for f in plausibility.check(case)]
     except ConfigError as exc:
         fail(str(exc))
 
 
-def _before_run(case: Case, strict: bool, spool: bool | None = None) -> tuple[list[str], bool]:
+def _before_run(case: Case, strict: bool, spool: bool | None = None, folder: Path | None = None) -> tuple[list[str], bool]:
     """Print the run's estimate and warn (``strict``: refuse) about its values outside their typical range; the
-    warnings and whether the run is spooled (``spool``, as :func:`_plausible`)."""
-    cost, findings = _plausible(case, spool)
+    warnings and whether the run is spooled (``spool`` and ``folder``, as :func:`_plausible`)."""
+    cost, findings = _plausible(case, spool, folder)
     say(cost.line())
     _warn(findings, strict)
     return findings, cost.spooled
