@@ -119,6 +119,18 @@ def test_a_2_m_profile_on_a_64_m_rail_is_warned_with_its_coverage(tmp_path):
     assert "x = 2.6-62 m" in str(f)
 
 
+def test_a_measured_profile_sampled_more_coarsely_than_a_recording_car_or_with_positions_in_mm_is_warned(tmp_path):
+    """The same profile over the whole rail every 0.25 m (a recording car's spacing): no warning; every 2 m: warned with
+    its 2 m and the 4 m shortest wavelength it can hold; its positions in mm (250 mm read as m): warned too."""
+    x = np.arange(-0.5, 64.5, 0.25)
+    z = 1e-3 * np.sin(2 * np.pi * x / 7.0)
+    assert plausibility.check(parse_config({**case1(), "irregularity": measured(tmp_path, x, z)})) == []
+    (f,) = plausibility.check(parse_config({**case1(), "irregularity": measured(tmp_path, x[::8], z[::8], "coarse.csv")}))
+    assert f.key == "irregularity.file spacing" and f.value == 2.0 and "no wavelength shorter than 4 m" in str(f)
+    found = plausibility.check(parse_config({**case1(), "irregularity": measured(tmp_path, 1e3 * x, z, "mm.csv")}))
+    assert [f.value for f in found if f.key == "irregularity.file spacing"] == [250.0]
+
+
 def test_an_aar_profile_repeating_more_than_five_times_over_the_travelled_rail_is_warned_with_the_functions_that_would_not():
     """Case 1's 200 cosines, spaced 0.310 rad/m, repeat every 2 pi / 0.310 = 20.3 m: 2.9 times over its 59.4 m, no warning;
     on a 300-sleeper line run 150 m further (the wheels roll over 168.4 m), 8.3 times: warned, naming the N that would

@@ -175,6 +175,10 @@ PROFILE_RMS = 0.025
 COVERAGE = 0.9
 """Least share of the rail the wheels travel over that a measured profile should cover [-]."""
 
+POINT_SPACING = 0.5
+"""Largest typical spacing of a measured profile's points [m]: track recording cars sample every 0.25 m (EN 13848); a
+record holds no wavelength shorter than twice its spacing."""
+
 REPEATS = 5.0
 """Most times an AAR profile's pattern should repeat over the rail the wheels travel [-]: its N cosines at equally
 spaced wavenumbers repeat every 2 pi / dOmega (docs/irregularity.md), a pattern route statistics would show."""
@@ -187,7 +191,8 @@ def travelled(case: Case, vehicle: vehicle_model.VehicleModel) -> tuple[float, f
 
 
 def profile_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> list[Finding]:
-    """The rail profile's rms (metres given as millimetres?) and a measured record's coverage of the travelled rail."""
+    """The rail profile's rms (metres given as millimetres?), a measured record's coverage of the travelled rail and the
+    spacing of its points (positions in millimetres?)."""
     if case.irregularity.model == "none":
         return []
     profile = irregularity.rail_profile(case)
@@ -202,6 +207,10 @@ def profile_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> list[Fi
         found += _outside("irregularity.file coverage", 100 * covered, 100 * COVERAGE, None, "%",
                           f"the record spans x = {px[0]:.4g}-{px[-1]:.4g} m, the wheels roll over x = {lo:.4g}-{hi:.4g} m; "
                           "beyond the record the rail is flat at its end values")
+        spacing = float(np.median(np.diff(px)))
+        found += _outside("irregularity.file spacing", spacing, None, POINT_SPACING, "m",
+                          f"the median spacing of its {len(px)} points: the profile holds no wavelength shorter than {2 * spacing:.3g} m; "
+                          "positions in m, not mm?")
         key = "irregularity.file rms"
     else:
         rms, key = math.sqrt(profile.variance), "irregularity rms"
