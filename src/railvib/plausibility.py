@@ -367,6 +367,11 @@ FORCE_RATIO = 5.0
 CONTACT_LOSS = 0.05
 """Largest typical share of a run a wheel spends off the rail [-]."""
 
+START_TRANSIENT = 0.02
+"""Time from the start within which a run's largest contact force is called its start-up transient [s]: the run starts
+from the static state on a profile already rising or falling under the wheels (docs/route.md), and the transient rings
+down at the wheel-rail resonance (~1 kHz) within a few of its periods."""
+
 DISPLACEMENT_RATIO = 5.0
 """Largest typical peak rail displacement over the static one (under a wheel, self-weight included) [-]."""
 
@@ -394,19 +399,28 @@ class RunSummary:
 
     Attributes:
         losses: the wheels that lost contact (:class:`ContactLoss`), leading first.
-        force_ratio: largest contact force over that wheel's static load [-], its wheel and position [m].
+        force_ratio: largest contact force over that wheel's static load [-], its wheel, position [m] and time [s].
         displacement_ratio: largest |rail displacement| at the observation points over the static
             deflection under a wheel plus the self-weight state [-] (NaN without the static deflection).
+        transient: whether ``force_ratio`` falls in the first :data:`START_TRANSIENT` of the run.
+        settled_ratio: then the same after it (None if the run is no longer).
     """
 
     losses: tuple[ContactLoss, ...]
-    force_ratio: tuple[float, int, float]
+    force_ratio: tuple[float, int, float, float]
     displacement_ratio: float
+    transient: bool = False
+    settled_ratio: tuple[float, int, float, float] | None = None
 
     def lines(self) -> list[str]:
         """The summary as text, one line per fact."""
-        ratio, wheel, x = self.force_ratio
-        lines = [f"largest contact force {ratio:.3g} x static (wheel {wheel} at x = {x:.3f} m)"]
+        ratio, wheel, x, t = self.force_ratio
+        lines = [f"largest contact force {ratio:.3g} x static (wheel {wheel} at x = {x:.3f} m, t = {t:.3g} s)"]
+        if self.transient:
+            lines[0] += f": the start-up transient, within {START_TRANSIENT:g} s of the start"
+        if self.settled_ratio is not None:
+            ratio, wheel, x, t = self.settled_ratio
+            lines.append(f"largest contact force after it {ratio:.3g} x static (wheel {wheel} at x = {x:.3f} m, t = {t:.3g} s)")
         if self.losses:
             lines.append("contact lost: " + ", ".join(
                 f"wheel {c.wheel} {c.count} time{'s' * (c.count != 1)} ({100 * c.share:.2g} % of the run, first at x = {c.first_x:.3f} m)"
@@ -425,28 +439,39 @@ def summary(ds: xr.Dataset) -> RunSummary:
     off = post.smallest(ds, "contact_force") <= 0.0
     begins = off & ~off.shift(time=1, fill_value=False)
     ratio = post.largest(ds, "contact_force") / ds.static_load
+    later = ratio.where(ratio.time >= START_TRANSIENT, -np.inf)
     per_wheel = xr.Dataset({"count": begins.sum("time"), "off": off.sum("time"), "first": begins.argmax("time"),
-                            "peak": ratio.max("time"), "at": ratio.argmax("time")}).compute()
+                            "peak": ratio.max("time"), "at": ratio.argmax("time"), "later": later.max("time"),
+                            "at_later": later.argmax("time")}).compute()
     count, first, peak, at = (per_wheel[k].values for k in ("count", "first", "peak", "at"))
     share = per_wheel["off"].values / ds.sizes["time"]
     wheels = ds.wheel.values
     losses = tuple(ContactLoss(int(wheels[j]), int(count[j]), float(share[j]), float(ds.wheel_x[first[j], j]))
                    for j in range(len(wheels)) if count[j])
-    # the largest ratio at its earliest time, then its first wheel: where argmax over (time, wheel) finds it
-    j = min(np.flatnonzero(peak == peak.max()), key=lambda j: (at[j], j))
+    j, time = _largest(peak, at), ds.time.values
+    transient, settled = bool(time[at[j]] < START_TRANSIENT), None
+    if transient and np.isfinite(per_wheel["later"].values).any():
+        k = _largest(per_wheel["later"].values, at_later := per_wheel["at_later"].values)
+        settled = (float(per_wheel["later"].values[k]), int(wheels[k]), float(ds.wheel_x[at_later[k], k]), float(time[at_later[k]]))
     if "static_rail_deflection" in ds and "rail_displacement" in ds:
         rest = float(np.max(ds.sleeper_rest_displacement.values)) if "sleeper_rest_displacement" in ds else 0.0
         static = float(np.max(ds.static_rail_deflection.values)) + rest
         displacement = post.peak_magnitude(ds, "rail_displacement") / static
     else:
         displacement = math.nan
-    return RunSummary(losses, (float(peak[j]), int(wheels[j]), float(ds.wheel_x[at[j], j])), displacement)
+    return RunSummary(losses, (float(peak[j]), int(wheels[j]), float(ds.wheel_x[at[j], j]), float(time[at[j]])), displacement, transient, settled)
+
+
+def _largest(peak: np.ndarray, at: np.ndarray) -> int:
+    """The wheel of the largest ``peak``, at its earliest time ``at``, then the first wheel: where argmax over (time,
+    wheel) finds it."""
+    return min(np.flatnonzero(peak == peak.max()), key=lambda j: (at[j], j))
 
 
 def review(ds: xr.Dataset) -> list[Finding]:
     """The results of a run outside their typical range: contact force, time off the rail, rail displacement."""
     s = summary(ds)
-    ratio, wheel, x = s.force_ratio
+    ratio, wheel, x, _ = s.force_ratio
     found = _outside("peak contact force / static load", ratio, None, FORCE_RATIO, "",
                      f"wheel {wheel} at x = {x:.3f} m (wheel flats reach 3-4)")
     for c in s.losses:
