@@ -173,8 +173,9 @@ def load_case(path: Path) -> Case:
 @app.command()
 def examples() -> None:
     """List the shipped example cases, one line each."""
+    width = max(map(len, presets.names()))
     for name in presets.names():
-        typer.echo(f"{name:12s} {presets.summary(name)}")
+        typer.echo(f"{name:{width}s}  {presets.summary(name)}")
 
 
 @app.command()

@@ -102,7 +102,8 @@ def irregularity_figure(case: Case, profile: irr.Profile, x: np.ndarray, z: np.n
     ax_z.set_xlabel("position along the rail x [m]")
     ax_z.set_ylabel(f"rail head elevation [{unit}]")
     rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
-    ax_z.set_title(f"{_profile_label(case)}, seed {profile.seed}: rms {rms * scale:.3g} {unit}", fontsize=10)
+    seed = "" if case.irregularity.model == "measured" else f", seed {profile.seed}"  # a record has no random phases
+    ax_z.set_title(f"{_profile_label(case)}{seed}: rms {rms * scale:.3g} {unit}", fontsize=10)
     ax_z.grid(True, lw=0.4, alpha=0.6)
     dx = float(x[1] - x[0])
     if profile.model == "iso3095":

@@ -200,6 +200,8 @@ def read(path: str | Path) -> xr.Dataset:
         FileError: no such file, or not a NetCDF file written by railvib (truncated, another format).
     """
     path = Path(path)
+    if path.is_dir():
+        raise FileError(f"{path}: is a directory; give a results file written by 'railvib run'")
     if not path.is_file():
         raise FileError(f"{path}: no such results file")
     try:
