@@ -249,10 +249,24 @@ def test_on_slab_track_the_auto_margin_grows_as_the_slabs_waves_decay_more_slowl
     assert window.slab_margin(presets.load("slab")) < 15.0 and window.auto_margin(presets.load("slab")) == window.SLAB_SHORTEST
 
 
-def test_a_line_no_longer_than_a_window_is_run_whole():
-    """A window as long as the line would model it all: the run is the whole line's (sleeper histories, no window attributes)."""
-    ds = interaction.simulate(line(sleepers=60, start=22.0, end=24.0, values=AUTO, points=()))
+def test_a_line_no_longer_than_a_window_is_run_whole_and_the_cli_says_what_the_window_did(tmp_path):
+    """A window as long as the line would model it all: the run is the whole line's (sleeper histories, no window
+    attributes), and `railvib run` says so; with -v a windowed run names its sleepers, margin, moves and assemblies."""
+    from typer.testing import CliRunner
+
+    from railvib.cli import app
+    from railvib.config import dump_toml
+
+    short = line(sleepers=60, start=22.0, end=24.0, values=AUTO, points=())
+    ds = interaction.simulate(short)
     assert "window_sleepers" not in ds.attrs and "sleeper_displacement" in ds
+    runner, toml = CliRunner(), tmp_path / "c.toml"
+    toml.write_text(dump_toml(short.replace({"simulation.window": 100.0, "simulation.end_position": 22.1})))
+    result = runner.invoke(app, ["run", str(toml), "--out", str(tmp_path / "a.nc")])
+    assert result.exit_code == 0 and "window: simulation.window = 100.0 holds the whole line of 60 sleepers: it is run whole" in result.output
+    toml.write_text(dump_toml(line(values=AUTO, start=50.0, end=50.1)))
+    result = runner.invoke(app, ["-v", "run", str(toml), "--out", str(tmp_path / "b.nc")])
+    assert result.exit_code == 0 and "window: 64 sleepers, margin 8.18 m beyond the wheels, 0 moves, 1 assembled" in result.output
 
 
 def test_window_refuses_what_it_cannot_do():

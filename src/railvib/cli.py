@@ -360,6 +360,7 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from . import post, window
+    from . import vehicle as vehicle_model
     from .interaction import simulate
     from .newmark import SolverError
 
@@ -367,6 +368,8 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
     if case.simulation.window is None and window.chosen(case) == "auto":
         say(f"window: 'auto', the default on a line of more than {window.LONG_LINE} sleepers ({case.sleeper.count}): only the track "
             "around the train is modelled (docs/window.md); give simulation.window = 'off' for the whole line")
+    elif case.simulation.window not in (None, "off") and not window.runs(case, vehicle_model.build(case)):
+        say(f"window: simulation.window = {case.simulation.window!r} holds the whole line of {case.sleeper.count} sleepers: it is run whole")
     spool_path = ctx.with_resource(resultfile.spooling(out)) if spooled else None
     if spooled:
         say(f"recording spooled to {spool_path}", level=2)
@@ -403,6 +406,9 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
     steps = ds.attrs["steps"]
     say(f"{steps} steps of {dt:g} s in {wall:.2f} s ({wall / steps * 1e6:.0f} us/step, "
         f"{ds.attrs['mean_iterations']:.2f} iterations/step); wrote {out} ({out.stat().st_size / 1e6:.1f} MB in {writing:.2f} s)")
+    if "window_sleepers" in ds.attrs:
+        say(f"window: {ds.attrs['window_sleepers']} sleepers, margin {ds.attrs['window_margin']:.3g} m beyond the wheels, "
+            f"{ds.attrs['window_shifts']} moves, {ds.attrs['window_assemblies']} assembled", level=2)
     say(f"plan: {ds.attrs['integrator']}, omega_max {ds.attrs['omega_max']:.4g} rad/s, linear-acceleration limit "
         f"{ds.attrs['linear_acceleration_critical_step']:.3g} s; {ds.sizes['time']} rows of {len(ds.data_vars)} variables recorded; "
         f"time histories packed to 2^-{resultfile.RESOLUTION_BITS} of their peak", level=2)
