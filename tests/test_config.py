@@ -130,8 +130,11 @@ def test_nan_and_infinity_are_refused_in_one_line(dotted, value):
 
 
 def test_observation_points_lie_on_the_rail():
-    """An [output] point beyond the rail ends (half a spacing past the end sleepers) has no displacement to record."""
+    """An [output] point beyond the rail ends (half a spacing past the end sleepers) has no displacement to record; one
+    given twice would record one history twice under one name."""
     assert one_error(put(base("rail"), "output.points", [1.0, 64.1])) == "case: output.points.1 = 64.1: must be >= -0.325 and <= 64.03 m, on the rail"
+    assert one_error(put(base("rail"), "output.points", [40.0, 1.0, 40.0])).endswith(
+        "output.points = [40.0, 1.0, 40.0]: 40 given more than once; give each point once")
     assert one_error(put(base("rail"), "output.points", [-0.4])).startswith("case: output.points.0 = -0.4: must be >= -0.325")
     assert parse_config(put(base("rail"), "output.points", [-0.325, 64.025])).output.points == [-0.325, 64.025]
 

@@ -244,3 +244,12 @@ def test_check_of_a_track_without_simulation_looks_at_its_stiffnesses_only():
     d = copy.deepcopy(preset("receptance"))
     d["pad"]["stiffness"] = 300.0
     assert keys(plausibility.check(parse_config(d))) == ["pad.stiffness"]
+
+
+def test_a_zone_reaching_beyond_the_rail_is_warned_and_one_on_it_is_not():
+    """Case 1's rail runs from -0.325 to 64.025 m: a zone from 50 to 200 m holds the sleepers up to the rail's end only
+    (a slip of the line's length?), warned naming its x_end; a zone from 10 to 12 m is not."""
+    c = parse_config({**case1(), "zone": [{"x_start": 50.0, "x_end": 200.0, "pad_stiffness": 1e8},
+                                           {"x_start": 10.0, "x_end": 12.0, "pad_stiffness": 1e8}]})
+    (f,) = plausibility.zone_findings(c)
+    assert f.key == "zone.0 x_end" and f.value == 200.0 and "beyond the rail (-0.325 to 64.025 m)" in str(f)

@@ -170,6 +170,15 @@ class Output(Section):
         "(pad_force only when named)",
     )
 
+    @field_validator("points")
+    @classmethod
+    def _each_point_once(cls, points: list[float]) -> list[float]:
+        # a point given twice would record the same history twice, under one name
+        twice = sorted({x for x in points if points.count(x) > 1})
+        if twice:
+            raise ValueError(f"{', '.join(f'{x:g}' for x in twice)} given more than once; give each point once")
+        return points
+
 
 class NoIrregularity(Section):
     """A perfectly smooth rail."""

@@ -344,7 +344,7 @@ def check(case: Case, track: track_model.Track | None = None, vehicle: vehicle_m
     stiffnesses checked. ``track`` and ``vehicle`` are built from the case when not
     given; ``origin`` [m] is the line position of the track's x = 0 (a travelling window's). Raises ConfigError if the train cannot be built.
     """
-    found = stiffness_findings(case)
+    found = stiffness_findings(case) + zone_findings(case)
     if case.simulation is None:
         return found
     track = track_model.assemble(case) if track is None else track
@@ -357,6 +357,19 @@ def check(case: Case, track: track_model.Track | None = None, vehicle: vehicle_m
     found += profile_findings(case, vehicle)
     found += time_step_findings(case, excitation(case, track, vehicle))
     return found + recording_findings(case) + window_margin_findings(case, vehicle)
+
+
+def zone_findings(case: Case) -> list[Finding]:
+    """A [[zone]] given by positions reaching beyond the rail: it holds the sleepers on the rail alone (a slip of the
+    line's length, or of the zone's)."""
+    lo, hi = case.rail_extent
+    found = []
+    for i, zone in enumerate(case.zone):
+        if zone.x_start is not None:
+            why = f"beyond the rail ({lo:g} to {hi:g} m): the zone holds only the sleepers on it"
+            found += _outside(f"{zone.label(i)} x_start", zone.x_start, lo, None, "m", why)
+            found += _outside(f"{zone.label(i)} x_end", zone.x_end, None, hi, "m", why)
+    return found
 
 
 # --- After the run ------------------------------------------------------------------------
