@@ -253,3 +253,13 @@ def test_a_zone_reaching_beyond_the_rail_is_warned_and_one_on_it_is_not():
                                            {"x_start": 10.0, "x_end": 12.0, "pad_stiffness": 1e8}]})
     (f,) = plausibility.zone_findings(c)
     assert f.key == "zone.0 x_end" and f.value == 200.0 and "beyond the rail (-0.325 to 64.025 m)" in str(f)
+
+
+def test_a_wheel_starting_on_a_rail_defect_is_warned_and_one_rolling_onto_it_is_not():
+    """The joint preset's ramps span 33.551-35.551 m and its leading wheel starts at 32.5 m: no warning. Started at
+    34.601 m, wheel 1 stands on the defect from the static state: warned, by 1.05 m into it."""
+    c = presets.load("joint")
+    assert plausibility.defect_start_findings(c, vehicle.build(c)) == []
+    on = c.replace({"simulation.start_position": 34.601})
+    (f,) = plausibility.defect_start_findings(on, vehicle.build(on))
+    assert f.key == "rail_defect.0 (joint at 34.551 m) start - wheel 1's start" and f.value == pytest.approx(-1.05)

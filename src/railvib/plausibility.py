@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import contact, irregularity, newmark, post
+from . import contact, irregularity, newmark, post, rail_defects
 from . import track as track_model
 from . import vehicle as vehicle_model
 from .config import AAR, Case, ConfigError, Measured
@@ -135,6 +135,19 @@ def contact_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> list[Fi
     compression = float(contact.static_compression(vehicle.static_load[j], kh))
     found += _outside("static contact compression", compression * 1e3, COMPRESSION_RANGE[0] * 1e3, COMPRESSION_RANGE[1] * 1e3, "mm",
                       f"(P / K_h)^(2/3) under wheel {j + 1}'s {vehicle.static_load[j] / 1e3:.4g} kN; check contact.hertz_coefficient and the masses")
+    return found
+
+
+def defect_start_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> list[Finding]:
+    """A wheel that starts on a [[rail_defect]]'s stretch: the run starts from the static state on the smooth rail, so
+    that wheel meets the defect already inside it, not as a wheel rolling onto it does."""
+    found = []
+    starts = case.simulation.start_position - np.asarray(vehicle.wheel_offset)
+    for i, shape in enumerate(rail_defects.shapes(case)):
+        for j in np.flatnonzero((starts >= shape.start) & (starts < shape.end)):
+            found += _outside(f"{shape.label(i)} start - wheel {j + 1}'s start", shape.start - starts[j], 0.0, None, "m",
+                              f"wheel {j + 1} starts on the defect ({shape.start:.4g}-{shape.end:.4g} m): its impact is not that of a wheel "
+                              "rolling onto it; start the run before it")
     return found
 
 
@@ -352,7 +365,7 @@ def check(case: Case, track: track_model.Track | None = None, vehicle: vehicle_m
         vehicle = vehicle_model.build(case) if vehicle is None else vehicle
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    found += contact_findings(case, vehicle)
+    found += contact_findings(case, vehicle) + defect_start_findings(case, vehicle)
     found += deflection_findings(static_deflection(case, track, vehicle, origin), vehicle)
     found += profile_findings(case, vehicle)
     found += time_step_findings(case, excitation(case, track, vehicle))
