@@ -199,18 +199,15 @@ def every_kind_of_table():
 
 
 @pytest.mark.parametrize("train, message", [
-    ({"count": 3}, "train: count = 3: has no effect with the 2 [[train.cars]], which replace count, gap and [vehicle]"),
-    ({"gap": 4.0}, "train: gap = 4: has no effect with the 2 [[train.cars]]"),
-    ({"gaps": (1.5, 0.0)}, "train: cars.1.gap = 0: must be > 0, the distance from the last wheel of the car ahead"),
+    ({"count": 3}, "train: count = 3: has no effect with the 2 [[train.cars]], which replace count, gap and [vehicle]; list each car"),
+    ({"gap": 4.0}, "train: gap = 4: has no effect with the 2 [[train.cars]], which replace count, gap and [vehicle]; give each car's gap"),
 ])
-def test_explicit_cars_refuse_what_they_would_ignore_and_two_wheels_on_one_spot(train, message):
-    """[[train.cars]] replace count, gap and [vehicle]: a count or gap given beside them would be silently ignored, and a
-    car's gap of 0 puts its first wheel on the last of the car ahead; each is one line naming the field (the first
-    car's gap, with no car ahead, is not checked)."""
+def test_explicit_cars_refuse_the_count_and_gap_they_would_ignore(train, message):
+    """[[train.cars]] replace count, gap and [vehicle]: a count or gap given beside them would be silently ignored; each
+    is one line naming the field."""
     d = base("ballast.zhai")
     car = d.pop("vehicle")
-    gaps = train.pop("gaps", (0.0, 1.5))
-    d["train"] = {"cars": [dict(car, gap=g) for g in gaps], **train}
+    d["train"] = {"cars": [car, car], **train}
     with pytest.raises(ConfigError) as err:
         parse_config(d)
     assert str(err.value).startswith(message) and "\n" not in str(err.value)

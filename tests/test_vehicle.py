@@ -57,6 +57,20 @@ def test_a_train_places_its_cars_one_behind_the_other():
     assert np.all(m.K[:10, 10:] == 0)
 
 
+@pytest.mark.parametrize("train, key", [({"count": 2, "gap": 0.5}, "train.gap"), ({"cars": "gaps"}, "train.cars.1.gap")])
+def test_cars_closer_than_their_wheels_radii_are_refused(train, key):
+    """The last wheel of a car and the first of the next, 0.46 m radius each, cannot be closer than 0.92 m: a gap of 0.5 m
+    (for copies of [vehicle] or between listed cars) is one line naming the key and the least gap; 0.92 m builds."""
+    d = preset("case1")
+    if train.get("cars"):
+        car = d.pop("vehicle")
+        train = {"cars": [car, dict(car, gap=0.5)]}
+    with pytest.raises(ConfigError, match=rf"^{key} = 0.5: must be >= 0.92 m, the radii of the wheels it separates"):
+        interaction.estimate_case(case(d, train=train))
+    if "count" in train:
+        assert vehicle.build(case(d, train={"count": 2, "gap": 0.92})).nwheels == 8
+
+
 def test_moving_forces_have_no_dofs_and_prescribed_loads():
     """vehicle.model = 'moving-force' carries its forces at their offsets."""
     d = preset("case1")

@@ -93,7 +93,8 @@ Vehicle = Annotated[Union[Car, MovingForce, SprungWheel], Field(discriminator="m
 class TrainCar(Car):
     """One car of an explicit train: a half car as in [vehicle] and its distance to the car ahead."""
 
-    gap: float = Field(0.0, ge=0, lt=1e3, description="distance from the last wheel of the car ahead to this car's first wheel [m]")
+    gap: float = Field(2.5, gt=0, lt=1e3, description="distance from the last wheel of the car ahead to this car's first wheel [m] "
+                       "(the leading car's is not used)")
 
 
 class Train(Section):
@@ -108,13 +109,10 @@ class Train(Section):
         # with an explicit list, count and gap would be ignored; compared with their defaults, since a resolved case
         # (a results file's config_toml, Case.replace) states every field
         if self.cars:
-            for name in ("count", "gap"):
+            for name, instead in (("count", "list each car"), ("gap", "give each car's gap")):
                 if getattr(self, name) != type(self).model_fields[name].default:
                     raise ValueError(f"{name} = {getattr(self, name):g}: has no effect with the {len(self.cars)} [[train.cars]], "
-                                     "which replace count, gap and [vehicle]; give each car's gap instead")
-            for i, car in enumerate(self.cars[1:], start=1):
-                if car.gap <= 0:
-                    raise ValueError(f"cars.{i}.gap = {car.gap:g}: must be > 0, the distance from the last wheel of the car ahead")
+                                     f"which replace count, gap and [vehicle]; {instead} instead")
         return self
 
 

@@ -193,6 +193,11 @@ def build(case: Case) -> VehicleModel:
         gaps = [case.train.gap] * case.train.count
     if len(cars) > 1 and not all(c.model == "car" for c in cars):
         raise ValueError(f"train.count = {case.train.count}: more than one car needs vehicle.model = 'car', not '{case.vehicle.model}'")
+    for i in range(1, len(cars)):  # the last wheel of the car ahead and this car's first, rim to rim
+        least = cars[i - 1].wheel_radius + cars[i].wheel_radius
+        if gaps[i] < least:
+            key = f"train.cars.{i}.gap" if case.train.cars else "train.gap"
+            raise ValueError(f"{key} = {gaps[i]:g}: must be >= {least:g} m, the radii of the wheels it separates (they would overlap)")
     parts = [MODELS[c.model](c) for c in cars]
     offsets, position = [], 0.0
     for i, p in enumerate(parts):
