@@ -116,26 +116,38 @@ def test_a_spooled_recording_counts_its_buffer_and_times_only():
     assert "1.22 GB of memory (the recording's 70.4 GB spooled to disk)" in spooled.line()
 
 
-def test_a_spooled_run_larger_than_the_free_disk_is_refused_naming_the_every_that_fits(tmp_path, monkeypatch):
+def test_a_run_larger_than_the_free_disk_is_refused_naming_the_every_that_fits(tmp_path, monkeypatch):
     """Case 1 at dt = 1e-7 spooled: its 70.4 GB spool and up to 35.2 GB of results file on a disk with 50 GB free is
     refused before the first step, naming the least output.every that fits (it fits, the one before does not); in
-    memory the disk is not asked; `railvib run --spool` says it in one line, exit status 2."""
+    memory the results file alone counts; with no every that fits (at most the run's steps), a shorter run is asked
+    for. `railvib run --spool` says it in one line, exit status 2, and a run spooled by default whose recording would
+    fit in memory is pointed to --no-spool."""
     from typer.testing import CliRunner
 
-    from railvib.cli import app
+    from railvib import cli
 
     e = replace(interaction.estimate_case(table1(time_step=1e-7)), spooled=True)
-    assert estimate.disk_bytes(e) == e.recording_bytes * 3 // 2 and estimate.disk_bytes(replace(e, spooled=False)) == 0
+    memory = replace(e, spooled=False)
+    assert estimate.disk_bytes(e) == e.recording_bytes * 3 // 2 and estimate.disk_bytes(memory) == e.recording_bytes // 2
     with pytest.raises(ConfigError, match=r"^output.every = 1: the recording's 70.4 GB spooled beside the results .* need 106 GB of disk, "
                                           r"more than the 50 GB free there; use output.every >= \d+, ") as err:
         estimate.require_disk(e, tmp_path, free=50 * 10**9)
     every = int(str(err.value).split("output.every >= ")[1].split(",")[0])
     assert estimate.disk_bytes(e.with_every(every)) <= 50e9 < estimate.disk_bytes(e.with_every(every - 1))
-    estimate.require_disk(replace(e, spooled=False), tmp_path, free=0)
-    monkeypatch.setattr(estimate.shutil, "disk_usage", lambda folder: type("usage", (), {"free": 1000})())
-    result = CliRunner().invoke(app, ["run", "--example", "case1", "--spool", "--out", str(tmp_path / "r.nc")])
+    estimate.require_disk(memory, tmp_path, free=memory.recording_bytes // 2)
+    for free in (0, 1000):  # a full disk; one where even every = steps does not fit
+        with pytest.raises(ConfigError, match=rf"^output.every = 1: the results file needs 35.2 GB of disk, more than the {free // 1000 or 0}.* free "
+                                              r"there; use a shorter run or --out on a larger disk$"):
+            estimate.require_disk(memory, tmp_path, free=free)
+    usage = type("usage", (), {"free": 1000})()
+    monkeypatch.setattr(estimate.shutil, "disk_usage", lambda folder: usage)
+    result = CliRunner().invoke(cli.app, ["run", "--example", "case1", "--spool", "--out", str(tmp_path / "r.nc")])
     assert result.exit_code == 2 and result.stderr.startswith("error: output.every = 1: the recording's ") and result.stderr.count("\n") == 1
     assert "more than the 1 kB free there" in result.stderr and not (tmp_path / "r.nc").exists()
+    monkeypatch.setattr(cli, "SPOOL_ABOVE", 0)  # Case 1 spooled by default, with room for its results file alone
+    usage.free = interaction.estimate_case(presets.load("case1")).recording_bytes // 2 + 1
+    result = CliRunner().invoke(cli.app, ["run", "--example", "case1", "--out", str(tmp_path / "r.nc")])
+    assert result.exit_code == 2 and result.stderr.rstrip().endswith("; or --no-spool: the recording fits in memory, and its results file on the disk")
 
 
 def test_a_windowed_run_counts_the_kept_histories_without_tables():

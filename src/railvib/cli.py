@@ -446,10 +446,29 @@ def _plausible(case: Case, spool: bool | None = None, folder: Path | None = None
             cost = replace(cost, spooled=True)
         estimate.require_memory(case, cost)
         if folder is not None:
-            estimate.require_disk(cost, folder)
+            try:
+                estimate.require_disk(cost, folder)
+            except ConfigError as exc:
+                if spool is None and cost.spooled and fits_unspooled(case, cost, folder):
+                    raise ConfigError(f"{exc}; or --no-spool: the recording fits in memory, and its results file on the disk") from None
+                raise
         return cost, [str(f) for f in plausibility.check(case)]
     except ConfigError as exc:
         fail(str(exc))
+
+
+def fits_unspooled(case: Case, cost, folder: Path) -> bool:
+    """Whether the run, spooled by default, would fit in memory and its results file on the disk of ``folder``."""
+    from dataclasses import replace
+
+    from . import estimate
+
+    try:
+        estimate.require_memory(case, replace(cost, spooled=False))
+        estimate.require_disk(replace(cost, spooled=False), folder)
+    except ConfigError:
+        return False
+    return True
 
 
 def _before_run(case: Case, strict: bool, spool: bool | None = None, folder: Path | None = None) -> tuple[list[str], bool]:

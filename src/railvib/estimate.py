@@ -189,29 +189,27 @@ def require_memory(case: Case, estimate: Estimate, total: int | None = None) -> 
 
 
 def disk_bytes(estimate: Estimate) -> int:
-    """Bytes a spooled run takes on disk at most [B]: its spool file, and the results file written beside it before the
-    spool is removed, at most half of the recording (the time histories packed to int32, before compression)."""
-    return estimate.recording_bytes + estimate.recording_bytes // 2 if estimate.spooled else 0
+    """Bytes a run takes on disk at most [B]: the results file, at most half of the recording (the time histories packed
+    to int32, before compression), and a spooled run's spool file beside it until the results are written."""
+    return estimate.recording_bytes // 2 + (estimate.recording_bytes if estimate.spooled else 0)
 
 
 def require_disk(estimate: Estimate, folder: str | os.PathLike, free: int | None = None) -> None:
-    """Raise ConfigError if a spooled run would take more than the ``free`` bytes (default: what the disk holding
-    ``folder`` has free) on disk (:func:`disk_bytes`), naming the ``[output] every`` that would fit: the run would
-    otherwise stop when the disk is full, after hours."""
+    """Raise ConfigError if the run would take more than the ``free`` bytes (default: what the disk holding ``folder``
+    has free) on disk (:func:`disk_bytes`), naming the ``[output] every`` (at most the run's steps) that would fit: the
+    run would otherwise stop when the disk is full, after hours."""
     need = disk_bytes(estimate)
-    if not need:
-        return
     free = shutil.disk_usage(folder).free if free is None else free
     if need <= free:
         return
-    every = estimate.every
-    while every <= 100000 and disk_bytes(estimate.with_every(every)) > free:
+    what = (f"the recording's {size(estimate.recording_bytes)} spooled beside the results and the results file (up to "
+            f"{size(estimate.recording_bytes // 2)})" if estimate.spooled else "the results file")
+    every, last = estimate.every, min(estimate.steps, 100000)
+    while free > 0 and every <= last and disk_bytes(estimate.with_every(every)) > free:
         every = max(every + 1, math.ceil(every * disk_bytes(estimate.with_every(every)) / free))
-    fix = f"use output.every >= {every}, a shorter run or" if every <= 100000 else "use a shorter run or"
-    raise ConfigError(
-        f"output.every = {estimate.every}: the recording's {size(estimate.recording_bytes)} spooled beside the results and the results "
-        f"file (up to {size(estimate.recording_bytes // 2)}) need {size(need)} of disk, more than the {size(free)} free there; {fix} "
-        "--out on a larger disk")
+    fix = f"use output.every >= {every}, a shorter run or" if free > 0 and every <= last else "use a shorter run or"
+    raise ConfigError(f"output.every = {estimate.every}: {what} need{'s' * (not estimate.spooled)} {size(need)} of disk, more than the "
+                      f"{size(max(free, 0))} free there; {fix} --out on a larger disk")
 
 
 def _every_that_fits(estimate: Estimate, limit: int) -> int | None:
