@@ -439,8 +439,8 @@ def test_run_prints_the_estimate_before_the_run_and_warnings_on_stderr(tmp_path)
     warnings = result.stderr.strip().splitlines()
     assert [w.split(" = ")[0] for w in warnings] == ["warning: pad.stiffness", "warning: static rail deflection",
                                                      "warning: peak contact force / static load"]
-    assert ("largest contact force 62.5 x static (wheel 3 at x = 5.052 m, t = 6e-05 s): the start-up transient, within 0.02 s of the "
-            "start\ncontact lost: wheel 4 1 time (1.5 % of the run") in result.stdout
+    assert ("largest contact force 62.5 x static (wheel 3 at x = 5.052 m, t = 6e-05 s): the start-up transient, within 0.002 s of the "
+            "start\nlargest contact force after it ") in result.stdout and "\ncontact lost: wheel 4 1 time (1.5 % of the run" in result.stdout
     assert xr.load_dataset(out, engine="h5netcdf").attrs["warnings"].splitlines() == [w.removeprefix("warning: ") for w in warnings]
 
 

@@ -44,16 +44,20 @@ def test_table1_has_no_warning_after_its_run_and_never_loses_contact(table1):
 
 def test_a_largest_contact_force_in_the_first_hundredths_of_a_second_is_named_the_start_up_transient(table1):
     """Case 1's largest force, 1.70 x static at t = 1.09 s, is not in the start-up transient: one line. With wheel 2's
-    force at t = 0.006 s raised to 3 x static it is, and the line after names Case 1's own largest."""
+    force at t = 1.2 ms raised to 3 x static it is, and the line after names Case 1's own largest; at 2.4 ms (a defect
+    met early: a wheel flat's first impact can be at 9 ms) it is not."""
     s = plausibility.summary(table1)
     assert not s.transient and s.settled_ratio is None and s.force_ratio[3] == pytest.approx(1.09, abs=0.01)
     assert s.lines()[0].startswith(f"largest contact force 1.7 x static (wheel 1 at x = {s.force_ratio[2]:.3f} m, t = 1.09 s)")
     spiked = table1.copy(deep=True)
-    spiked.contact_force[100, 1] = 3 * table1.static_load[1]
+    spiked.contact_force[20, 1] = 3 * table1.static_load[1]
     t = plausibility.summary(spiked)
     assert t.transient and t.force_ratio[:2] == (3.0, 2) and t.settled_ratio == s.force_ratio
-    assert t.lines()[0].endswith("t = 0.006 s): the start-up transient, within 0.02 s of the start")
+    assert t.lines()[0].endswith("t = 0.0012 s): the start-up transient, within 0.002 s of the start")
     assert t.lines()[1] == s.lines()[0].replace("largest contact force", "largest contact force after it")
+    later = table1.copy(deep=True)
+    later.contact_force[40, 1] = 3 * table1.static_load[1]
+    assert not plausibility.summary(later).transient
 
 
 def test_the_wheel_flat_of_table2_gives_no_warning_after_its_impacts():

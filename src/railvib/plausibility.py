@@ -393,10 +393,11 @@ FORCE_RATIO = 5.0
 CONTACT_LOSS = 0.05
 """Largest typical share of a run a wheel spends off the rail [-]."""
 
-START_TRANSIENT = 0.02
+START_TRANSIENT = 2e-3
 """Time from the start within which a run's largest contact force is called its start-up transient [s]: the run starts
-from the static state on a profile already rising or falling under the wheels (docs/route.md), and the transient rings
-down at the wheel-rail resonance (~1 kHz) within a few of its periods."""
+from the static state on a profile already rising or falling under the wheels (docs/route.md), and the mismatch peaks
+within a period or two of the wheel-rail resonance (~1 kHz). Short, so that a defect met early is not taken for it (a
+wheel flat's first impact at 8.8 ms; a rail defect met within 2 ms is 5 cm ahead of a wheel at 25 m/s)."""
 
 DISPLACEMENT_RATIO = 5.0
 """Largest typical peak rail displacement over the static one (under a wheel, self-weight included) [-]."""
@@ -499,7 +500,7 @@ def review(ds: xr.Dataset) -> list[Finding]:
     s = summary(ds)
     ratio, wheel, x, _ = s.force_ratio
     found = _outside("peak contact force / static load", ratio, None, FORCE_RATIO, "",
-                     f"wheel {wheel} at x = {x:.3f} m (wheel flats reach 3-4)")
+                     f"wheel {wheel} at x = {x:.3f} m{', the start-up transient' * s.transient} (wheel flats reach 3-4)")
     for c in s.losses:
         found += _outside(f"time off the rail, wheel {c.wheel}", 100 * c.share, None, 100 * CONTACT_LOSS, "%",
                           f"lost contact {c.count} times, first at x = {c.first_x:.3f} m")
