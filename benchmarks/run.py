@@ -393,14 +393,13 @@ def main() -> None:
           f"({tenth['per_step'] / fast['per_step']:.2f} x every = 1)")
 
     print("\n(g) The estimate's constants (estimate.COST_PER_DOF_STEP, COST_PER_COSINE) against this run")
-    ndof = f["ndof"]
+    ndof, guess = f["ndof"], interaction.estimate_case(case1)
     for (solver, backend), row in (("fast", "numba"), "fast, numba (whole run)"), (("fast", "numpy"), "fast, numpy"), \
             (("paper", "numba"), "paper aitken, numba (skyline solves)"), (("paper", "numpy"), "paper aitken, numpy"):
-        print(f"    {solver:5s} {backend:5s}: measured {rows[row]['per_step'] / ndof * 1e9:6.1f} ns per DOF and step, "
-              f"constant {estimate.COST_PER_DOF_STEP[(solver, backend)] * 1e9:6.1f} "
-              f"(and {estimate.COST_PER_WHEEL_STEP.get((solver, backend), 0.0) * 1e6:.1f} us per wheel, benchmarks/window.py)")
+        per_dof, per_wheel = estimate.COST_PER_DOF_STEP[(solver, backend)], estimate.COST_PER_WHEEL_STEP.get((solver, backend), 0.0)
+        print(f"    {solver:5s} {backend:5s}: measured {rows[row]['per_step'] * 1e6:7.1f} us per step, the constants give "
+              f"{(per_dof * ndof + per_wheel * guess.wheels) * 1e6:7.1f} ({per_dof * 1e9:.1f} ns per DOF, {per_wheel * 1e6:.1f} us per wheel)")
     print(f"    rail profile under the wheels: measured {cosine_cost(case1) * 1e9:.2f} ns per cosine, constant {estimate.COST_PER_COSINE * 1e9:.2f}")
-    guess = interaction.estimate_case(case1)
     print(f"    Table 1 estimated {guess.seconds:.2f} s; simulate() took {fast['wall']:.2f} s in this process, "
           f"{cached['since_start']:.2f} s in a fresh one")
 

@@ -218,7 +218,7 @@ SOFT = [{"x_start": 20.0, "x_end": 110.0, "pad_stiffness": 30e6, "ballast_stiffn
 def test_on_a_soft_zone_the_auto_margin_is_the_zones_and_keeps_the_contact_forces_within_a_thousandth_of_the_static_load():
     """The auto margin is the longest over the base track and each zone's: on SOFT the blocks' decay along their shear
     links, 0.65 / arccosh(1 + 5e6 / (2 * 7.84e7)) = 2.58 m, against 0.68 m on the base track. The car on it stays within
-    1e-3 of the static load of the whole line's contact forces with it (4.9e-5), and not with the base track's 8.15 m
+    1e-3 of the static load of the whole line's contact forces with it (4.9e-5), and not with the base track's 8.18 m
     (4.9e-3: the response in the soft blocks reaches the window's ends)."""
     case = line(values={"zone": SOFT})
     soft = window.zone_track(case, case.zone[0].overrides)
@@ -332,7 +332,8 @@ def test_a_margin_shorter_than_the_auto_one_is_warned_with_the_auto_one():
 
 def test_a_slab_support_damped_less_than_the_window_was_measured_at_is_warned():
     """On a windowed floating slab whose bearings damp it at zeta = 0.0035 (500 N s/m each, under 0.01 where the slab rule
-    was measured): one warning naming the damping, its ratio and the 0.01; the preset's 0.031, or the line run whole, none."""
+    was measured): one warning naming the damping, its ratio and the 0.01; the preset's 0.031, or the line run whole, none;
+    the preset's with a zone of such bearings, the zone's."""
     from railvib import plausibility
 
     def damping_findings(case):
@@ -341,8 +342,11 @@ def test_a_slab_support_damped_less_than_the_window_was_measured_at_is_warned():
     light = presets.load("floating-slab").replace({"sleeper.count": 2000, "slab_support.damping": 500.0})
     found = damping_findings(light)
     assert len(found) == 1 and found[0].startswith("slab support damping ratio = 0.003511: typical >= 0.01; c / (2 sqrt(k m)) of the slab on slab_support.damping")
-    assert not damping_findings(light.replace({"slab_support.damping": 4.4e3}))
+    damped = light.replace({"slab_support.damping": 4.4e3})
+    assert not damping_findings(damped)
     assert not damping_findings(light.replace({"simulation.window": "off"}))
+    zoned = damped.replace({"zone": [{"x_start": 600.0, "x_end": 660.0, "slab_support_damping": 500.0}]})  # the window may hold it
+    assert [f.split(":")[0] for f in damping_findings(zoned)] == ["slab support damping ratio = 0.003511"]
 
 
 def test_not_given_the_window_runs_lines_of_more_than_a_thousand_sleepers_where_it_can():

@@ -365,10 +365,11 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
     from .newmark import SolverError
 
     before, spooled = _before_run(case, strict, spool, out.parent)
-    if case.simulation.window is None and window.chosen(case) == "auto":
+    windowed = window.chosen(case) != "off" and window.runs(case, vehicle_model.build(case))
+    if case.simulation.window is None and windowed:
         say(f"window: 'auto', the default on a line of more than {window.LONG_LINE} sleepers ({case.sleeper.count}): only the track "
             "around the train is modelled (docs/window.md); give simulation.window = 'off' for the whole line")
-    elif case.simulation.window not in (None, "off") and not window.runs(case, vehicle_model.build(case)):
+    elif case.simulation.window not in (None, "off") and not windowed:
         say(f"window: simulation.window = {case.simulation.window!r} holds the whole line of {case.sleeper.count} sleepers: it is run whole")
     spool_path = ctx.with_resource(resultfile.spooling(out)) if spooled else None
     if spooled:

@@ -36,11 +36,13 @@ COST_PER_DOF_STEP = {
 Table 1 (3172 DOFs), CPU time of one core; the paper's solver at its 7.8 fixed-point iterations per step. The fast
 numba solver's with :data:`COST_PER_WHEEL_STEP`, from Case 1 (3172 DOFs, 4 wheels) and the 8-car train on its window
 (9252 DOFs, 32 wheels, benchmarks/window.py) run alternately in one process, four rounds (2026-12-21, 58-67 and
-243-316 us per step): 13.4-15.7 ns per DOF and 3.6-6.0 us per wheel."""
+243-316 us per step): 13.4-15.7 ns per DOF and 3.6-6.0 us per wheel (`make bench` (g) prints both cases against them).
+The others from docs/performance.md's runs."""
 
 COST_PER_WHEEL_STEP = {("fast", "numba"): 4e-6}
-"""Time per wheel per time step [s] beside the DOFs' (the gathers, columns and contact Newton of the wheels, the rail
-profile and shape functions under them); 0 where not measured. Measured with :data:`COST_PER_DOF_STEP`."""
+"""Time per wheel per time step [s] beside the DOFs' (the gathers, columns and contact Newton of the wheels, the shape
+functions under them; on the window a few per cent of it is the rail profile, which :attr:`Estimate.preparation`
+counts too); 0 where not measured. Measured with :data:`COST_PER_DOF_STEP`."""
 
 COST_PER_COSINE = 2.5e-9
 """Time to evaluate one cosine of the rail profile under one wheel at one step [s] (`make bench`)."""

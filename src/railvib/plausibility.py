@@ -335,11 +335,12 @@ def window_margin_findings(case: Case, vehicle: vehicle_model.VehicleModel) -> l
     if given == "off" or not window.runs(case, vehicle):
         return []
     found = []
-    if case.track.form == "slab":
-        found = _outside("slab support damping ratio", window.slab_damping_ratio(case), window.SLAB_LEAST_DAMPING, None, "",
-                         "c / (2 sqrt(k m)) of the slab on slab_support.damping, below what the window's margin on slab track was "
-                         "measured at: the slab's waves barely decay, and the auto margin is the one for 0.01 (docs/window.md); "
-                         "compare with simulation.window = 'off' or a longer margin")
+    if case.track.form == "slab":  # the least over the base track and every zone's, on which the window may hold the train
+        ratio = min(window.slab_damping_ratio(track) for track in (case, *(window.zone_track(case, z.overrides) for z in case.zone)))
+        found = _outside("slab support damping ratio", ratio, window.SLAB_LEAST_DAMPING, None, "",
+                         "c / (2 sqrt(k m)) of the slab on slab_support.damping (the least of the base track and its zones), below what "
+                         "the window's margin on slab track was measured at: the slab's waves barely decay, and the auto margin is the "
+                         "one for 0.01 (docs/window.md); compare with simulation.window = 'off' or a longer margin")
     if given == "auto":
         return found
     auto = window.auto_margin(case)

@@ -117,9 +117,11 @@ def _margin_of(case: Case) -> float:
 def ballast_decay_length(case: Case) -> float:
     """The length [m] over which the ballast blocks' static deflection falls by e along their shear links, 0 without
     links: the blocks as a chain, k_s between neighbours, on the springs below them (mat, subgrade) in series, k_f,
-    alone (the sleeper above only stiffens a block): e^(-mu) per sleeper spacing, cosh mu = 1 + k_f / (2 k_s). On a
-    soft subgrade (a zone) this is longer than the rail's 1/beta: 2.4 m for k_f = 5e6 and Table 1's k_s = 7.84e7 N/m,
-    against 0.63 m on Table 1's own subgrade and 1/beta = 0.68 m."""
+    alone: e^(-mu) per sleeper spacing, cosh mu = 1 + k_f / (2 k_s). On a soft subgrade (a zone) this is longer than
+    the rail's 1/beta: 2.58 m for k_f = 5e6 and Table 1's k_s = 7.84e7 N/m, against 0.682 m on Table 1's own subgrade
+    and 1/beta = 0.679 m. An approximation: the whole track's static deflection, solved on 600 sleepers, decays over
+    2.60 m there (5.83 m against 5.76 m at k_f = 1e6), as the rail, held by its pads over their length, drags the blocks
+    along; 12 lengths then leave 10-17 % more than e^-12 of the peak."""
     ballast = case.ballast
     if case.track.form == "slab" or ballast.mass <= 0 or ballast.shear_stiffness <= 0:
         return 0.0
