@@ -190,6 +190,10 @@ LAZY_ABOVE = 256e6
 would take several times its size in memory."""
 
 
+RUN_VARIABLES = ("time", "contact_force")
+"""What every run's results hold, whatever the run recorded: a file without them is not one (another NetCDF file)."""
+
+
 def read(path: str | Path) -> xr.Dataset:
     """The Dataset of a results file, packed histories unpacked to float64: loaded into memory, or for a file larger
     than :data:`LAZY_ABOVE` (a long run) as dask arrays of the file's own chunks (:data:`CHUNK_STEPS` steps of one
@@ -197,7 +201,8 @@ def read(path: str | Path) -> xr.Dataset:
     at most. Damage in a lazily read file shows only where it is read: the CLI says so in one line.
 
     Raises:
-        FileError: no such file, or not a NetCDF file written by railvib (truncated, another format).
+        FileError: no such file, or not a NetCDF file written by railvib (truncated, another format, another
+            program's NetCDF file: without :data:`RUN_VARIABLES`).
     """
     path = Path(path)
     if path.is_dir():
@@ -205,12 +210,15 @@ def read(path: str | Path) -> xr.Dataset:
     if not path.is_file():
         raise FileError(f"{path}: no such results file")
     try:
-        if path.stat().st_size > LAZY_ABOVE:
-            return xr.open_dataset(path, engine="h5netcdf", chunks={})
-        return xr.load_dataset(path, engine="h5netcdf")
+        ds = xr.open_dataset(path, engine="h5netcdf", chunks={}) if path.stat().st_size > LAZY_ABOVE else xr.load_dataset(path, engine="h5netcdf")
     except Exception as exc:  # h5py and xarray raise OSError, ValueError, KeyError, ... for a damaged file
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else type(exc).__name__
         raise FileError(f"{path}: cannot read results ({reason}; a NetCDF file written by 'railvib run' is expected)") from None
+    missing = [name for name in RUN_VARIABLES if name not in ds.variables]
+    if missing:
+        ds.close()
+        raise FileError(f"{path}: not the results of a run (no {', '.join(missing)}; a NetCDF file written by 'railvib run' is expected)")
+    return ds
 
 
 def table(ds: xr.Dataset, names: Sequence[str]):
