@@ -3,6 +3,7 @@
 import csv
 import json
 import textwrap
+import tomllib
 
 import numpy as np
 import pytest
@@ -305,11 +306,21 @@ def test_export_writes_the_chosen_histories_as_csv(run_file, tmp_path):
 
 
 def test_compare_forces_draws_two_runs(run_file, tmp_path):
-    """railvib compare-forces A B --out PNG: the figure, and each run's peak of the wheel's force."""
+    """railvib compare-forces A B --out PNG: the figure, and each run's peak of the wheel's force; a run recorded every
+    25th step gives the same peak and least force from its interval extremes."""
     out = tmp_path / "cmp" / "f.png"
     result = runner.invoke(app, ["compare-forces", str(run_file), str(run_file), "--out", str(out), "--wheel", "2"])
     assert result.exit_code == 0, result.output
     assert out.stat().st_size > 10_000 and result.stdout.count("wheel 2 peak") == 2
+    from railvib import interaction, resultfile
+    from railvib.config import parse_config
+
+    every_step = resultfile.read(run_file)
+    decimated = interaction.simulate(parse_config(tomllib.loads(every_step.attrs["config_toml"])).replace({"output.every": 25}))
+    assert float(decimated.contact_force.sel(wheel=3).max()) < float(decimated.contact_force_max.sel(wheel=3).max())  # samples miss it
+    result = runner.invoke(app, ["compare-forces", str(run_file), str(resultfile.write(decimated, tmp_path / "d.nc")), "--out", str(out)])
+    peaks = [line.split(" peak ")[1] for line in result.stdout.splitlines() if " peak " in line]
+    assert len(peaks) == 2 and peaks[0] == peaks[1]  # a decimated run's interval extremes: the peaks of every step
     assert "wheel = 9" in one_line_error(runner.invoke(app, ["compare-forces", str(run_file), str(run_file), "--out", str(out), "--wheel", "9"]))
 
 

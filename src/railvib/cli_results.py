@@ -77,9 +77,9 @@ def compare_forces(
         plots.contact_force_comparison(runs, out, wheel, t0, t1, f"contact force of wheel {wheel}")
     except ValueError as exc:
         fail(str(exc))
-    for label, ds in runs.items():
-        force = ds.contact_force.sel(wheel=wheel, time=slice(t0, t1))
-        say(f"{label}: wheel {wheel} peak {float(force.max()) / 1e3:.2f} kN, least {float(force.min()) / 1e3:.2f} kN")
+    for label, ds in runs.items():  # a decimated run's interval extremes: its peaks are those of every step
+        high, low = (f(ds, "contact_force").sel(wheel=wheel, time=slice(t0, t1)) for f in (post.largest, post.smallest))
+        say(f"{label}: wheel {wheel} peak {float(high.max()) / 1e3:.2f} kN, least {float(low.min()) / 1e3:.2f} kN")
     say(f"wrote {out}")
 
 
