@@ -223,3 +223,14 @@ def test_cli_summary_prints_the_post_processing_figures_of_a_run(smooth_run, tmp
     assert "V/spacing: 38.46 Hz" in res.output
     res = CliRunner().invoke(app, ["summary", str(out), "--wheel", "9"])
     assert res.exit_code == 2 and "error: wheel = 9: must be one of the run's wheels 1..4" in res.output and "Traceback" not in res.output
+
+
+def test_band_levels_of_a_decimated_run_are_refused_for_their_aliasing(smooth_run):
+    """Recorded every 10th step without an anti-alias filter, the accelerations' content above the new Nyquist frequency
+    folds onto every band below it: the band levels are refused, naming the recording and the folding frequency."""
+    _, ds = smooth_run
+    decimated = ds.isel(time=slice(None, None, 10)).assign_attrs(recorded_every=10)
+    assert set(post.acceleration_levels(ds)) == {"centre", "rail", "sleeper"}
+    alias = 0.5 / (10 * ds.attrs["time_step"])
+    with pytest.raises(ValueError, match=rf"^recorded every 10 steps without an anti-alias filter: content above {alias:.4g} Hz folds"):
+        post.acceleration_levels(decimated)

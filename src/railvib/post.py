@@ -386,10 +386,17 @@ def acceleration_levels(ds: xr.Dataset, sleeper: int | None = None, fmin: float 
 
     Returns:
         {'centre': band centres [Hz], 'rail': levels [dB], 'sleeper': levels [dB]}.
+
+    Raises:
+        ValueError: the accelerations were not recorded, or recorded every n > 1 steps (aliased).
     """
     s = reference_sleeper(ds) if sleeper is None else sleeper_number(ds, sleeper)
     if "sleeper_acceleration" not in ds:
         raise ValueError("sleeper_acceleration: not recorded (a travelling-window run keeps the sleepers' passage maxima only)")
+    alias = alias_frequency(ds)
+    if alias is not None:  # the accelerations' content above it, large on the rail, folds onto every band below
+        raise ValueError(f"recorded every {ds.attrs['recorded_every']} steps without an anti-alias filter: content above {alias:.4g} Hz "
+                         "folds onto the bands (by 18 dB at 16 Hz on Case 1 every 10th step); record every step for them")
     dt = sample_interval(ds)
     top = min(fmax, 0.5 / dt / octave.HALF_BAND)
     out = {}
