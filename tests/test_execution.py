@@ -2,6 +2,10 @@
 processes and on Dask, per-run files."""
 
 import json
+import os
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -79,3 +83,72 @@ def test_run_files_hold_each_runs_results(tmp_path):
     assert sorted(p.stem for p in (tmp_path / "runs").glob("*.nc")) == sorted(r["key"] for r in rows)
     ds = xr.load_dataset(tmp_path / "runs" / f"{rows[1]['key']}.nc", engine="h5netcdf")
     assert float(rows[1]["peak_contact_force"]) == pytest.approx(post.outputs(ds)["peak_contact_force"], rel=2.0**-19)
+
+
+KILLED_SWEEP = """
+import os, sys
+sys.path.insert(0, {tests!r})
+import _sweep_models as models
+from _sweeps import linear_sweep
+from railvib import execution, sweep
+print(os.getpid(), flush=True)
+execution.run(sweep.parse_sweep(linear_sweep()), {out!r}, model=models.Logged({log!r}, delay=60.0), workers=2)
+"""
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="reads the process table from /proc")
+def test_the_workers_of_a_sweep_killed_without_its_clean_up_exit(tmp_path):
+    """A sweep killed by SIGKILL runs none of its clean-up: its two workers, each 60 s into a run, see that the process that
+    started them is gone and exit within seconds (they had waited for tasks for ever, holding their memory)."""
+    from _sweeps import TESTS
+
+    script = KILLED_SWEEP.format(tests=TESTS, out=str(tmp_path / "out"), log=str(tmp_path / "log"))
+    sweeper = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    parent = int(sweeper.stdout.readline())
+
+    def children() -> list[int]:
+        found = []
+        for entry in os.listdir("/proc"):
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if entry.isdigit() and int(fields[1]) == parent:
+                found.append(int(entry))
+        return found
+
+    deadline = time.monotonic() + 60
+    while len(children()) < 3 and time.monotonic() < deadline:  # the two workers and multiprocessing's resource tracker
+        time.sleep(0.2)
+    workers = children()
+    assert len(workers) >= 2
+    time.sleep(2.0)  # the workers are in their runs
+    sweeper.kill()
+    sweeper.wait()
+    def running(pid: int) -> bool:  # an exited process nobody has reaped yet is a zombie (state Z)
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+        except OSError:
+            return False
+
+    deadline = time.monotonic() + 10 * execution.PARENT_POLL + 5
+    while any(map(running, workers)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    alive = [w for w in workers if running(w)]
+    assert not alive, f"workers {alive} still there after their sweep was killed"
+
+
+def test_a_sweep_stopped_by_sigterm_says_where_its_finished_runs_are_in_one_line(tmp_path):
+    """SIGTERM (a job manager's stop) ends a sweep as Ctrl-C does: one line naming the table of the finished runs and how
+    to resume, exit status 143, no traceback (it had ended silently with -15, its workers left behind)."""
+    import signal
+
+    sweeper = subprocess.Popen([sys.executable, "-m", "railvib", "sweep", "--example", "ofat", "--out", str(tmp_path / "o"), "--workers", "0"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)  # into its first runs
+    sweeper.send_signal(signal.SIGTERM)
+    _, err = sweeper.communicate(timeout=120)
+    assert sweeper.returncode == 143 and err.count("\n") == 1
+    assert err.startswith(f"interrupted (SIGTERM): the finished runs are in {tmp_path / 'o' / 'runs.csv'}; run the same command again")

@@ -553,7 +553,8 @@ def sweep_command(
         columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[done]} finished, {task.fields[failed]} failed, "
                    "{task.fields[left]} remaining"), TimeElapsedColumn(), TimeRemainingColumn()]
         start = time.perf_counter()
-        with Progress(*columns, transient=True, disable=VERBOSITY["level"] == 0) as bar:
+        resume = f"the finished runs are in {out / TABLE}; run the same command again to resume"
+        with interruptible(resume), Progress(*columns, transient=True, disable=VERBOSITY["level"] == 0) as bar:
             task = bar.add_task(f"{s.spec.method} sweep", total=None, done=0, failed=0, left="?")
 
             def progress(done: int, failed: int, total: int) -> None:
@@ -566,12 +567,11 @@ def sweep_command(
             written = [sweep_result.write_result(s, res, out), *sweep_result.figures(s, res, out)]
     except ConfigError as exc:
         fail(str(exc))
+    except typer.Exit:  # a RuntimeError too: an interrupt's or fail()'s exit, its line already printed
+        raise
     except RuntimeError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None
-    except KeyboardInterrupt:
-        typer.echo(f"interrupted: the finished runs are in {out / TABLE}; run the same command again to resume", err=True)
-        raise typer.Exit(130) from None
     if errors:
         typer.echo(f"error: all {summary.total} runs failed, no result written; the first: {errors[0]} (every error is in {summary.table})", err=True)
         raise typer.Exit(1)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -145,7 +146,8 @@ def _pool(tasks: list[tuple], workers: int | None) -> Iterator[tuple[int, Outcom
     """Outcomes as they finish on local worker processes (spawned: no state shared with this process)."""
     if not tasks:
         return
-    pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_exit_with, initargs=(os.getpid(),))
     try:
         futures = {pool.submit(evaluate, *task): i for i, task in enumerate(tasks)}
         for future in as_completed(futures):
@@ -156,6 +158,22 @@ def _pool(tasks: list[tuple], workers: int | None) -> Iterator[tuple[int, Outcom
             yield futures[future], outcome
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+PARENT_POLL = 0.5
+"""How often a worker process looks whether the process that started it is still there [s]."""
+
+
+def _exit_with(parent: int) -> None:
+    """In a worker: exit once the process ``parent`` that started it is gone (the worker is then another's child), so
+    that a sweep killed without its clean-up (SIGKILL) leaves no worker waiting for tasks, holding its memory, forever."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="railvib-parent-watch", daemon=True).start()
 
 
 def _dask(tasks: list[tuple], address: str, outputs: int) -> Iterator[tuple[int, Outcome]]:
