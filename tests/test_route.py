@@ -266,8 +266,9 @@ def test_the_segments_the_train_stood_on_at_the_start_are_flagged_and_left_out_o
     """Two moving forces 6 m apart, the leading one from 8 m: at t = 0 the train stands on 2-8 m, so the 2 m segments
     2-4, 4-6, 6-8 and 8-10 m (a position on an edge is in the segment after it) hold the run's start from the static
     state; only they are flagged, `settled` drops them and those no wheel entered (0-2 m, behind the train), and `railvib
-    route` says so and reports its maxima without them; a run that ends before the train has left where it stood reports
-    none."""
+    route` says so and reports its sleepers' maxima without them; the contact force counts after its own transient, the
+    first START_TRANSIENT, wherever the wheels are then; a run that ends before the train has left where it stood reports
+    no sleeper maxima."""
     d = line("receptance", start_position=8.0, end_position=END)
     d["vehicle"] = {"model": "moving-force", "forces": [100e3, 100e3], "offsets": [0.0, 6.0]}
     ds = simulate(case(d))
@@ -280,9 +281,13 @@ def test_the_segments_the_train_stood_on_at_the_start_are_flagged_and_left_out_o
     result = runner.invoke(app, ["route", str(resultfile.write(ds, tmp_path / "two.nc")), "--out", str(tmp_path / "r.csv"),
                                  "--segment", "2"])
     assert result.exit_code == 0 and "the train stood on 2-10 m at the start" in result.output
-    where = route.settled(frame).contact_force_max_n.idxmax()
+    where = route.settled(frame).sleeper_deflection_max_m.idxmax()
+    assert f"in {frame.segment_start_m[where]:g}-{frame.segment_end_m[where]:g} m" in result.output.split("largest sleeper deflection")[1]
+    # the force's transient is over after START_TRANSIENT, wherever the wheels are then: the rear force, still on 2-8 m, counts
+    assert (frame.contact_force_max_settled_n[frame.start_transient & entered] == 100e3).all()
+    where = frame.contact_force_max_settled_n.idxmax()
     assert f"in {frame.segment_start_m[where]:g}-{frame.segment_end_m[where]:g} m" in result.output.split("largest contact force")[1]
     whole = str(frame.segment_end_m.iloc[-1] - frame.segment_start_m.iloc[0])
     result = runner.invoke(app, ["route", str(tmp_path / "two.nc"), "--out", str(tmp_path / "r.csv"), "--segment", whole])
     assert result.exit_code == 0 and "no segment that a wheel entered is past the start-up transient" in result.output
-    assert not [row for row in result.output.splitlines() if row.strip().startswith("largest")]
+    assert [row.split()[1] for row in result.output.splitlines() if row.strip().startswith("largest")] == ["contact"]

@@ -24,7 +24,7 @@ def _where(frame, column: str) -> str:
     return f"in {frame.segment_start_m.iloc[k]:g}-{frame.segment_end_m.iloc[k]:g} m"
 
 
-_PRINTED = (("contact_force_max_n", "contact force", 1e-3, "kN"), ("sleeper_deflection_max_m", "sleeper deflection", 1e3, "mm"),
+_PRINTED = (("contact_force_max_settled_n", "contact force", 1e-3, "kN"), ("sleeper_deflection_max_m", "sleeper deflection", 1e3, "mm"),
             ("sleeper_acceleration_max_m_s2", "sleeper acceleration", 1.0, "m/s^2"), ("ground_force_max_n", "force into the ground", 1e-3, "kN"))
 """The largest values the command prints: (column, what, factor to the printed unit, printed unit)."""
 
@@ -52,16 +52,18 @@ def route_command(
     write_csv(frame, out, float_format="%.9g")
     typer.echo(f"{len(frame)} segments of {segment:g} m from {frame.segment_start_m.iloc[0]:g} to {frame.segment_end_m.iloc[-1]:g} m")
     settled = route.settled(frame)
-    if len(settled) < len(frame):
+    if frame.start_transient.any():
         start = frame[frame.start_transient]
         typer.echo(f"  the train stood on {start.segment_start_m.iloc[0]:g}-{start.segment_end_m.iloc[-1]:g} m at the start: those segments "
-                   "hold its start-up transient (start_transient in the CSV) and are left out of the largest values below")
+                   "hold its start-up transient (start_transient in the CSV) and are left out of the largest sleeper values below (the contact "
+                   f"force counts after its first {post.START_TRANSIENT * 1e3:g} ms)")
     if settled.empty:
-        typer.echo("  no segment that a wheel entered is past the start-up transient, so no largest values: run the train beyond "
-                   "where it stood at the start")
+        typer.echo("  no segment that a wheel entered is past the start-up transient, so no largest sleeper values: run the train "
+                   "beyond where it stood at the start")
     for column, label, scale, unit in _PRINTED:
-        if column in settled and (where := _where(settled, column)):
-            typer.echo(f"  largest {label:22s} {np.nanmax(settled[column]) * scale:10.4g} {unit:5s} {where}")
+        rows = frame if column == "contact_force_max_settled_n" else settled  # the force's transient is over in time
+        if column in rows and (where := _where(rows, column)):
+            typer.echo(f"  largest {label:22s} {np.nanmax(rows[column]) * scale:10.4g} {unit:5s} {where}")
     typer.echo(f"wrote {out}")
     if plot is not None:
         from .plots_route import route_figure

@@ -394,12 +394,6 @@ FORCE_RATIO = 5.0
 CONTACT_LOSS = 0.05
 """Largest typical share of a run a wheel spends off the rail [-]."""
 
-START_TRANSIENT = 2e-3
-"""Time from the start within which a run's largest contact force is called its start-up transient [s]: the run starts
-from the static state on a profile already rising or falling under the wheels (docs/route.md), and the mismatch peaks
-within a period or two of the wheel-rail resonance (~1 kHz). Short, so that a defect met early is not taken for it (a
-wheel flat's first impact at 8.8 ms; a rail defect met within 2 ms is 5 cm ahead of a wheel at 25 m/s)."""
-
 DISPLACEMENT_RATIO = 5.0
 """Largest typical peak rail displacement over the static one (under a wheel, self-weight included) [-]."""
 
@@ -430,7 +424,7 @@ class RunSummary:
         force_ratio: largest contact force over that wheel's static load [-], its wheel, position [m] and time [s].
         displacement_ratio: largest |rail displacement| at the observation points over the static
             deflection under a wheel plus the self-weight state [-] (NaN without the static deflection).
-        transient: whether ``force_ratio`` falls in the first :data:`START_TRANSIENT` of the run.
+        transient: whether ``force_ratio`` falls in the first :data:`railvib.post.START_TRANSIENT` of the run.
         settled_ratio: then the same after it (None if the run is no longer).
     """
 
@@ -445,7 +439,7 @@ class RunSummary:
         ratio, wheel, x, t = self.force_ratio
         lines = [f"largest contact force {ratio:.3g} x static (wheel {wheel} at x = {x:.3f} m, t = {t:.3g} s)"]
         if self.transient:
-            lines[0] += f": the start-up transient, within {START_TRANSIENT:g} s of the start"
+            lines[0] += f": the start-up transient, within {post.START_TRANSIENT:g} s of the start"
         if self.settled_ratio is not None:
             ratio, wheel, x, t = self.settled_ratio
             lines.append(f"largest contact force after it {ratio:.3g} x static (wheel {wheel} at x = {x:.3f} m, t = {t:.3g} s)")
@@ -467,7 +461,7 @@ def summary(ds: xr.Dataset) -> RunSummary:
     off = post.smallest(ds, "contact_force") <= 0.0
     begins = off & ~off.shift(time=1, fill_value=False)
     ratio = post.largest(ds, "contact_force") / ds.static_load
-    later = ratio.where(ratio.time >= START_TRANSIENT, -np.inf)
+    later = ratio.where(ratio.time >= post.START_TRANSIENT, -np.inf)
     per_wheel = xr.Dataset({"count": begins.sum("time"), "off": off.sum("time"), "first": begins.argmax("time"),
                             "peak": ratio.max("time"), "at": ratio.argmax("time"), "later": later.max("time"),
                             "at_later": later.argmax("time")}).compute()
@@ -477,7 +471,7 @@ def summary(ds: xr.Dataset) -> RunSummary:
     losses = tuple(ContactLoss(int(wheels[j]), int(count[j]), float(share[j]), float(ds.wheel_x[first[j], j]))
                    for j in range(len(wheels)) if count[j])
     j, time = _largest(peak, at), ds.time.values
-    transient, settled = bool(time[at[j]] < START_TRANSIENT), None
+    transient, settled = bool(time[at[j]] < post.START_TRANSIENT), None
     if transient and np.isfinite(per_wheel["later"].values).any():
         k = _largest(per_wheel["later"].values, at_later := per_wheel["at_later"].values)
         settled = (float(per_wheel["later"].values[k]), int(wheels[k]), float(ds.wheel_x[at_later[k], k]), float(time[at_later[k]]))

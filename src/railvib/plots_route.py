@@ -10,7 +10,6 @@ from typing import Any
 import numpy as np
 
 from .plots import Target, _pyplot, _save
-from .route import settled
 
 _SLEEPER_PANELS = (
     ("sleeper deflection [mm]", 1e3, "sleeper_deflection_max_m"),
@@ -24,9 +23,9 @@ flat."""
 
 
 def highest_load(frame) -> int | None:
-    """Row of the segment with the largest contact-force maximum over all wheels past the start-up transient
-    (:func:`railvib.route.settled`); None if no wheel entered any."""
-    force = settled(frame)["contact_force_max_n"]
+    """Row of the segment with the largest contact force over all wheels after the start-up transient
+    (``contact_force_max_settled_n``); None if no wheel entered any after it."""
+    force = frame["contact_force_max_settled_n"]
     return frame.index.get_loc(force.idxmax()) if force.notna().any() else None
 
 
@@ -60,7 +59,7 @@ def route_figure(frame, path: Target = None, title: str = "") -> Any:
         start, end = frame["segment_start_m"].iloc[top], frame["segment_end_m"].iloc[top]
         for ax in axes:
             ax.axvspan(start, end, color="tab:red", alpha=0.15, lw=0)
-        peak = frame["contact_force_max_n"].iloc[top] / 1e3
+        peak = frame["contact_force_max_settled_n"].iloc[top] / 1e3
         # in a corner, not over the segment: there it ran into the legend when the segment was on the right
         force.text(0.01, 0.96, f"highest load {peak:.1f} kN, {start:g}-{end:g} m (shaded)", transform=force.transAxes,
                    ha="left", va="top", fontsize=9, color="tab:red")
@@ -69,7 +68,7 @@ def route_figure(frame, path: Target = None, title: str = "") -> Any:
         ax.grid(True, lw=0.4, alpha=0.6)
         ax.legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("x along the line [m]")
-    values = frame.drop(columns=["segment_start_m", "segment_end_m"]).notna().any(axis=1).to_numpy()
+    values = frame.drop(columns=["segment_start_m", "segment_end_m", "start_transient"]).notna().any(axis=1).to_numpy()
     reached = np.flatnonzero(values) if values.any() else np.array([0, len(frame) - 1])
     axes[-1].set_xlim(edges[reached[0]], edges[reached[-1] + 1])  # the stretch the train or the window reached
     fig.suptitle(title or "route statistics per segment")

@@ -65,6 +65,13 @@ def wheel_or_last(ds: xr.Dataset, wheel: int) -> int:
     return min(wheel, int(ds.wheel.values.max()))
 
 
+START_TRANSIENT = 2e-3
+"""Time from the start within which a run's largest contact force is called its start-up transient [s]: the run starts
+from the static state on a profile already rising or falling under the wheels (docs/route.md), and the mismatch peaks
+within a period or two of the wheel-rail resonance (~1 kHz). Short, so that a defect met early is not taken for it (a
+wheel flat's first impact at 8.8 ms; a rail defect met within 2 ms is 5 cm ahead of a wheel at 25 m/s)."""
+
+
 def largest(ds: xr.Dataset, name: str) -> xr.DataArray:
     """The largest value of output ``name`` over each recorded interval: ``<name>_max`` if the run has it, else ``name``."""
     return ds[f"{name}_max"] if f"{name}_max" in ds else ds[name]

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .lazy import xr
-from .post import largest, smallest
+from .post import START_TRANSIENT, largest, smallest
 
 SEGMENT = 10.0
 """Default segment length [m]."""
@@ -190,9 +190,12 @@ def statistics(ds: xr.Dataset, segment: float = SEGMENT):
     largest value and 95th percentile over the segment's sleepers: ``sleeper_deflection_max_m``,
     ``sleeper_deflection_p95_m``, ``sleeper_acceleration_max_m_s2``, ..., ``ground_force_p95_n``.
 
-    The last column, ``start_transient``, flags the segments the train stood on at t = 0 (between its last and first wheel): the run
-    starts there from the static state, and their values include the start-up transient (the rail's acceleration
-    most); :func:`settled` leaves them out.
+    ``contact_force_max_settled_n`` [N] is the largest contact force after the run's first
+    :data:`railvib.post.START_TRANSIENT`, in every segment a wheel entered then: the contact force's start-up transient
+    is over within it, while the rear cars of a train roll over where the train stood long after.
+    The last column, ``start_transient``, flags the segments the train stood on at t = 0 (between its last and first
+    wheel): the run starts there from the static state, and their sleepers' passage maxima include the start-up
+    transient (the rail's acceleration most); :func:`settled` leaves them out.
 
     A wheel is in a segment at the samples where its ``wheel_x`` is (a position on an edge belongs to
     the segment after it; before the first sleeper, to the first). The percentiles are over those
@@ -217,7 +220,8 @@ def statistics(ds: xr.Dataset, segment: float = SEGMENT):
     n = len(edges) - 1
     names = ["max", *(f"p{p}" for p in PERCENTILES)]
     peaks, wheels = largest(ds, "contact_force"), {}
-    pooled, highest = [[] for _ in range(n)], np.full(n, -np.inf)
+    pooled, highest, later = [[] for _ in range(n)], np.full(n, -np.inf), np.full(n, -np.inf)
+    settled = ds.time.values >= START_TRANSIENT
     for j, wheel in enumerate(ds.wheel.values):
         # a wheel at a time: a long run's histories (a lazily read file) are held one wheel's column at once
         force, peak = ds.contact_force[:, j].values, peaks[:, j].values
@@ -225,6 +229,7 @@ def statistics(ds: xr.Dataset, segment: float = SEGMENT):
         own = np.array([peak[m].max(initial=-np.inf) for m in members])
         wheels[f"wheel_{wheel}_contact_force"] = [_force_statistics(force[m], float(h)) for m, h in zip(members, own)]
         np.maximum(highest, own, out=highest)
+        np.maximum(later, [peak[m[settled[m]]].max(initial=-np.inf) for m in members], out=later)
         for k, m in enumerate(members):
             pooled[k].append(force[m])
     tables = {"contact_force": [_force_statistics(np.concatenate(samples), float(h)) for samples, h in zip(pooled, highest)], **wheels}
@@ -236,6 +241,7 @@ def statistics(ds: xr.Dataset, segment: float = SEGMENT):
         rows = np.array([_sleeper_statistics(values.values[h]) for h in home])
         stem, suffix = name.removesuffix("_max"), _UNIT_SUFFIX[PASSAGE[name][0]]
         columns |= {f"{stem}_max_{suffix}": rows[:, 0], f"{stem}_p{SLEEPER_PERCENTILE}_{suffix}": rows[:, 1]}
+    columns["contact_force_max_settled_n"] = np.where(np.isfinite(later), later, np.nan)
     at_start = ds.wheel_x.isel(time=0).values
     columns["start_transient"] = (edges[:-1] <= at_start.max()) & (edges[1:] > at_start.min())
     return pd.DataFrame(columns)
