@@ -234,3 +234,19 @@ def test_band_levels_of_a_decimated_run_are_refused_for_their_aliasing(smooth_ru
     alias = 0.5 / (10 * ds.attrs["time_step"])
     with pytest.raises(ValueError, match=rf"^recorded every 10 steps without an anti-alias filter: content above {alias:.4g} Hz folds"):
         post.acceleration_levels(decimated)
+
+
+def test_summary_names_a_rail_acceleration_peak_in_the_start_up_transient(tmp_path):
+    """A rail acceleration peak at the midspan point in the run's first 2 ms (a point under the train as it stood at the
+    start rings there most) is named the start-up transient, with the peak after it; a peak later is not."""
+    ds = simulate(case(short_case1(end_position=19.2)))
+    later = float(np.abs(post.after_start(ds).rail_acceleration.isel(point=0)).max())
+    for row, named in ((10, True), (100, False)):
+        spiked = ds.copy(deep=True)
+        spiked.rail_acceleration[row, 0] = 10 * later
+        out = tmp_path / f"r{row}.nc"
+        spiked.to_netcdf(out, engine="h5netcdf")
+        res = CliRunner().invoke(app, ["summary", str(out)])
+        assert res.exit_code == 0, res.output
+        line = next(x for x in res.output.splitlines() if "peak |rail acceleration|" in x)
+        assert line.endswith(f", in the start-up transient (its first 2 ms); after it {later:.1f} m/s^2") == named, line

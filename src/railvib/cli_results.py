@@ -118,7 +118,8 @@ def summary(
         f"  sleeper deflection, sleeper {s} (x = {post.sleepers(ds)[1][s - 1]:.3f} m): {deflection * 1e3:.4f} mm below its self-weight position",
         f"  contact force, any wheel: peak {out['peak_contact_force'] / 1e3:.2f} kN, min {out['min_contact_force'] / 1e3:.2f} kN (wheel {wheel} static {static / 1e3:.2f} kN)",
         f"  peak |rail acceleration| at x = {float(ds.point_x.isel(point=0)):.3f} m: " + (
-            f"{out['peak_rail_acceleration']:.1f} m/s^2" if np.isfinite(out["peak_rail_acceleration"]) else
+            f"{out['peak_rail_acceleration']:.1f} m/s^2{_transient(ds, 'rail_acceleration', out['peak_rail_acceleration'])}"
+            if np.isfinite(out["peak_rail_acceleration"]) else
             "none (the point was never in the travelling window: give [output] points the train passes)"),
         f"  peak |sleeper acceleration|, sleeper {s}: {out['peak_sleeper_acceleration']:.2f} m/s^2",
         f"  sleeper-passing frequency V/spacing: {fs:.2f} Hz; largest contact-force line above {0.5 * fs:.1f} Hz: {line}",
@@ -127,6 +128,21 @@ def summary(
     lines += _band_lines(ds, s)
     for line in lines:
         typer.echo(line)
+
+
+def _transient(ds, name: str, peak: float) -> str:
+    """', in the start-up transient (...)' if the peak of |``name``| at point 0 falls in the run's first
+    :data:`railvib.post.START_TRANSIENT`, with the peak after it; else ''. A point under the train at the start rings
+    there most (the run starts from the static state)."""
+    from . import post
+
+    later = post.after_start(ds)
+    if not later.sizes["time"]:
+        return ""
+    after = post.peak_magnitude(later, name, point=0)
+    if not after < peak:
+        return ""
+    return f", in the start-up transient (its first {post.START_TRANSIENT * 1e3:g} ms); after it {after:.1f} m/s^2"
 
 
 def _band_lines(ds, sleeper: int) -> list[str]:

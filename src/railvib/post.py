@@ -237,6 +237,12 @@ def peaks(ds: xr.Dataset, sleeper: int | None = None) -> dict[str, float]:
     }
 
 
+def after_start(ds: xr.Dataset) -> xr.Dataset:
+    """The run's rows after its first :data:`START_TRANSIENT`, where its start-up transient is over (a decimated run's
+    interval extremes included)."""
+    return ds.sel(time=ds.time >= START_TRANSIENT)
+
+
 def sleeper_passing_frequency(ds: xr.Dataset) -> float:
     """V / sleeper spacing [Hz]: the rate at which a wheel crosses sleepers."""
     return float(ds.attrs["speed"]) / sleeper_spacing(ds)
