@@ -283,3 +283,30 @@ def test_a_spooled_run_interrupted_while_it_runs_or_writes_leaves_no_spool(tmp_p
         assert "spools: ['.r.nc." in done.stdout
     assert out.read_bytes() == b"an older good results file"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml", "r.nc"]
+
+
+def test_files_a_killed_run_left_beside_the_results_are_named_and_kept(tmp_path):
+    """A run killed by SIGKILL leaves its hidden spool or temporary file (process gone); the next run to the same name
+    warns about each, naming it and its process, and removes nothing; a live process's (this one's) is not named."""
+    import subprocess
+    import sys
+
+    from typer.testing import CliRunner
+
+    from railvib.cli import app
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True).stdout.strip()
+    out = tmp_path / "r.nc"
+    left = [tmp_path / f".r.nc.{dead}-0123abcd.spool", tmp_path / f".r.nc.{dead}-4567cdef.tmp"]
+    live = tmp_path / f".r.nc.{os.getpid()}-89abcdef.spool"
+    for f in (*left, live, tmp_path / ".other.nc.1-00000000.tmp"):
+        f.write_bytes(b"x" * 1000)
+    assert resultfile.leftovers(out) == sorted(left)
+    c = case(short_case1(end_position=19.02))
+    toml = tmp_path / "c.toml"
+    toml.write_text(dump_toml(c))
+    result = CliRunner().invoke(app, ["run", str(toml), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    warned = [line for line in result.stderr.splitlines() if "left by a run that was killed" in line]
+    assert warned == [f"warning: {f}: left by a run that was killed (its process {dead} is gone), 0.001 MB; remove it" for f in sorted(left)]
+    assert all(f.exists() for f in (*left, live))

@@ -365,6 +365,9 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
     from .newmark import SolverError
 
     before, spooled = _before_run(case, strict, spool, out.parent)
+    for left in resultfile.leftovers(out):
+        typer.echo(f"warning: {left}: left by a run that was killed (its process {left.name[len(out.name) + 2:].split('-')[0]} is gone), "
+                   f"{left.stat().st_size / 1e6:.3g} MB; remove it", err=True)
     windowed = window.chosen(case) != "off" and window.runs(case, vehicle_model.build(case))
     if case.simulation.window is None and windowed:
         say(f"window: 'auto', the default on a line of more than {window.LONG_LINE} sleepers ({case.sleeper.count}): only the track "

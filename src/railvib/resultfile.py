@@ -24,6 +24,7 @@ would be finer (2^-24 of each value) but compresses to 30 MB for Case 1, not und
 
 from __future__ import annotations
 
+import glob
 import os
 import secrets
 import signal
@@ -77,6 +78,25 @@ def prepare(path: str | Path) -> Path:
 def _temporary(path: Path, suffix: str = "tmp") -> Path:
     """A fresh hidden name beside ``path`` (same folder, so the rename is atomic)."""
     return path.with_name(f".{path.name}.{os.getpid()}-{secrets.token_hex(4)}.{suffix}")
+
+
+def leftovers(path: str | Path) -> list[Path]:
+    """The hidden temporary and spool files beside ``path`` (:func:`_temporary`'s names) whose process is gone: left by
+    a run killed without its clean-up (SIGKILL, a crash, the machine's end), which a later run neither needs nor
+    removes. A process on another machine sharing the folder cannot be told from a dead one: the caller only names them."""
+    path = Path(path)
+    found = []
+    for candidate in sorted(path.parent.glob(f".{glob.escape(path.name)}.*-*.*")):
+        pid, _, rest = candidate.name[len(path.name) + 2:].partition("-")
+        if not (pid.isdigit() and rest.endswith((".tmp", ".spool"))):
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            found.append(candidate)
+        except (PermissionError, OverflowError):  # another user's live process; a number no process can have
+            continue
+    return found
 
 
 @contextmanager
