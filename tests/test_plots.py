@@ -75,3 +75,17 @@ def test_without_a_path_a_figure_is_returned_for_jupyter(short_run, tmp_path):
     fig.savefig(tmp_path / "saved.png")
     assert plots.contact_force_figure(short_run, tmp_path / "f.png").stat().st_size > 10_000
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png", "saved.png"]
+
+
+def test_a_trains_vehicle_figure_has_a_panel_per_part_and_a_colour_per_car():
+    """Three cars (21 DOFs): bodies, bogies and wheels each in a panel (1, 2 and 4 lines a car), one colour per car, a
+    legend of the 3 cars; one car keeps one panel with each of its 7 DOFs labelled."""
+    d = short_case1(end_position=19.1)
+    d["sleeper"]["count"] = 120
+    d["simulation"].update(start_position=60.0, end_position=60.1)
+    d["train"] = {"count": 3}
+    fig = plots.vehicle_figure(simulate(case(d)))
+    assert [len(ax.lines) for ax in fig.axes[:3]] == [3, 6, 12] and [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["car1", "car2", "car3"]
+    assert {line.get_color() for line in fig.axes[2].lines} == {"C0", "C1", "C2"}
+    one = plots.vehicle_figure(simulate(case(short_case1(end_position=19.05))))
+    assert len(one.axes) == 1 and len(one.axes[0].get_legend().get_texts()) == 7

@@ -330,18 +330,37 @@ def _mark_passages(ds, ax, x: float) -> None:
             ax.axvline(t, color="grey", ls=":", lw=0.8)
 
 
+VEHICLE_PARTS = ("body", "bogie", "wheel")
+"""The panels of a train's vehicle figure, by the part a DOF's name ('car2.bogie1.bounce') names after its car."""
+
+
 def vehicle_figure(ds, path: Target = None) -> Any:
-    """Bounce displacements of every vehicle DOF that moves vertically [mm] against time."""
+    """Bounce displacements of every vehicle DOF that moves vertically [mm] against time: one car's in one panel, each
+    DOF labelled; a train's in a panel per part (:data:`VEHICLE_PARTS`), a colour per car (36 labels in one legend
+    left no room for the axes)."""
     plt = _pyplot()
-    fig, (ax,) = _time_axes(plt, 1, f"{ds.attrs.get('title', '')}\nvehicle")
-    t = ds.time.values
-    for name, history in zip(ds.vehicle_dof_name.values, ds.vehicle_displacement.values.T):
-        ax.plot(t, history * 1e3, lw=0.8, label=str(name))
-    ax.set_ylabel("displacement [mm]\n(positive down)")
-    ax.set_xlabel("time [s]")
-    # beside the axes: the wheels' and bodies' curves fill the whole height
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    ax.grid(alpha=0.3)
+    names, t = [str(n) for n in ds.vehicle_dof_name.values], ds.time.values
+    cars = sorted({n.split(".")[0] for n in names if n.startswith("car") and "." in n}, key=lambda c: int(c[3:]) if c[3:].isdigit() else 0)
+    if len(cars) < 2:
+        fig, (ax,) = _time_axes(plt, 1, f"{ds.attrs.get('title', '')}\nvehicle")
+        for name, history in zip(names, ds.vehicle_displacement.values.T):
+            ax.plot(t, history * 1e3, lw=0.8, label=name)
+        ax.set_ylabel("displacement [mm]\n(positive down)")
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))  # beside the axes: the curves fill the height
+        axes = [ax]
+    else:
+        fig, axes = _time_axes(plt, len(VEHICLE_PARTS), f"{ds.attrs.get('title', '')}\nvehicle: {len(cars)} cars")
+        colour = {car: f"C{k % 10}" for k, car in enumerate(cars)}
+        for ax, part in zip(axes, VEHICLE_PARTS):
+            for name, history in zip(names, ds.vehicle_displacement.values.T):
+                car, _, rest = name.partition(".")
+                if rest.startswith(part):
+                    ax.plot(t, history * 1e3, lw=0.7, color=colour[car], label=car if car not in ax.get_legend_handles_labels()[1] else None)
+            ax.set_ylabel(f"{part} displacement [mm]\n(positive down)")
+        axes[0].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), title="car", title_fontsize=7)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
     return _save(fig, path)
 
 
