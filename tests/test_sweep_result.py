@@ -69,12 +69,15 @@ def test_montecarlo_sweep_gives_the_statistics_of_the_seeds(tmp_path):
 
 
 def test_cautions_count_failed_runs_and_sobol_intervals_wider_than_their_index(tmp_path):
-    """Partial failures are one warning with the count; a Sobol' index whose interval is wider than itself is named."""
+    """Partial failures are one warning with the count (and, given the sweep's folder, the first's error); a Sobol' index
+    whose interval is wider than itself is named."""
     s = sweep.parse_sweep(linear_sweep())
     summary = execution.run(s, tmp_path / "ofat", model=models.fails_above, workers=0)
     lines = sweep_result.cautions(s, sweep_result.result(s, tmp_path / "ofat"), summary.failed, summary.total)
     assert summary.failed == 1 and lines == [f"1 of {summary.total} runs failed (column 'error' of runs.csv): their points are left out "
                                               "of the SRC fits, which may bias the result"]
+    (named,) = sweep_result.cautions(s, sweep_result.result(s, tmp_path / "ofat"), summary.failed, summary.total, tmp_path / "ofat")
+    assert named.startswith(lines[0] + "; the first: ValueError: pad damping 60000 N s/m is beyond this model")
     lo, hi = models.ISHIGAMI_RANGE
     small = sweep.parse_sweep(linear_sweep(method="sobol", samples=16, outputs=["y"], resamples=50,
                                            parameter=[{"path": p, "low": lo, "high": hi} for p in models.ISHIGAMI_PATHS]))

@@ -592,7 +592,7 @@ def sweep_command(
         typer.echo(f"  {name} ({rank.measure}): " + ", ".join(f"{s.labels[i]} {rank.values[i]:.3g}" for i in order[:5]))
     for path in written:
         typer.echo(f"wrote {path}")
-    for line in sweep_result.cautions(s, res, summary.failed, summary.total):
+    for line in sweep_result.cautions(s, res, summary.failed, summary.total, out):
         typer.echo(f"warning: {line}", err=True)
 
 

@@ -48,7 +48,8 @@ def export(
         frame = resultfile.table(ds, [v.strip() for v in variables.split(",") if v.strip()])
     except resultfile.FileError as exc:
         fail(str(exc))
-    write_csv(frame, out)
+    # 12 digits: past a packed history's 2^-19 of its peak and time's rounding (0.0006000000000000001), within float64's
+    write_csv(frame, out, float_format="%.12g")
     say(f"wrote {out}: {frame.shape[1] - 1} columns of {frame.shape[0]} times")
 
 

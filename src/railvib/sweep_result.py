@@ -127,13 +127,16 @@ def failed_errors(sweep: Sweep, out: str | Path) -> list[str]:
     return [row[error] for row in read_runs(Path(out) / TABLE, header).values() if row[status] != "ok"]
 
 
-def cautions(sweep: Sweep, res: Result, failed: int, total: int) -> list[str]:
-    """What the result should be read with, one line each: failed runs left out, Sobol' intervals wider than their index."""
+def cautions(sweep: Sweep, res: Result, failed: int, total: int, out: str | Path | None = None) -> list[str]:
+    """What the result should be read with, one line each: failed runs left out (with the first's error, read from the
+    sweep's folder ``out`` when given), Sobol' intervals wider than their index."""
     lines = []
     if failed:
         left_out = {"ofat": "their points are left out of the SRC fits", "morris": "their trajectories are left out",
                     "sobol": "every Sobol' index is NaN", "montecarlo": "they are left out of the statistics"}[sweep.spec.method]
-        lines.append(f"{failed} of {total} runs failed (column 'error' of {TABLE}): {left_out}, which may bias the result")
+        errors = failed_errors(sweep, out) if out is not None else []
+        first = f"; the first: {errors[0]}" if errors else ""
+        lines.append(f"{failed} of {total} runs failed (column 'error' of {TABLE}): {left_out}, which may bias the result{first}")
     for name, found in res.indices.items():
         for ix in found:
             if ix.measure not in ("S1", "ST"):
