@@ -285,6 +285,35 @@ def test_a_spooled_run_interrupted_while_it_runs_or_writes_leaves_no_spool(tmp_p
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml", "r.nc"]
 
 
+SECOND_SIGNAL = """
+import contextlib
+import railvib.resultfile as resultfile
+spooling = resultfile.spooling
+@contextlib.contextmanager
+def impatient(path):
+    with spooling(path) as spool:
+        try:
+            yield spool
+        finally:
+            os.kill(os.getpid(), signal.SIGTERM)  # a second signal as the interrupted command removes its spool
+resultfile.spooling = impatient
+"""
+
+
+def test_a_second_signal_during_an_interrupted_runs_clean_up_does_not_leave_its_spool(tmp_path):
+    """SIGINT while a spooled run computes, then SIGTERM while the command removes its spool (an impatient second
+    signal): the clean-up goes on, status 130 of the first, one line, no spool left (it had died of the second)."""
+    config = tmp_path / "c.toml"
+    config.write_text(dump_toml(case(short_case1(end_position=19.01))))
+    out = tmp_path / "r.nc"
+    patch = SPOOL_ALWAYS + DURING_SPOOLED_RUN.format(signal="SIGINT") + SECOND_SIGNAL
+    script = INTERRUPT.format(patch=textwrap.dedent(patch), config=str(config), out=str(out))
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 128 + signal.SIGINT, done.stderr
+    assert done.stderr.strip().splitlines() == [f"interrupted (SIGINT): nothing written, {out} not created"], done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]
+
+
 def test_files_a_killed_run_left_beside_the_results_are_named_and_kept(tmp_path):
     """A run killed by SIGKILL leaves its hidden spool or temporary file (process gone); the next run to the same name
     warns about each, naming it and its process, and removes nothing; a live process's (this one's) is not named."""

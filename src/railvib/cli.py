@@ -83,24 +83,30 @@ def output_path(path: Path) -> Path:
 
 
 @contextmanager
-def interruptible(consequence: str) -> Iterator[None]:
+def interruptible(consequence: str, ctx: typer.Context | None = None) -> Iterator[None]:
     """SIGINT (Ctrl-C) or SIGTERM in the block ends the command with one line on stderr saying
-    ``consequence`` and exit status 128 + the signal's number."""
+    ``consequence`` and exit status 128 + the signal's number. With the command's ``ctx``, both are then ignored
+    until the whole command has closed, so that its clean-up (a spool's removal, on ``ctx``) is not cut short by an
+    impatient second signal; the handlers before are restored after it."""
     received: list[int] = []
 
     def stop(signum, frame):
         received.append(signum)
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, stop)
+    handlers = {signal.SIGTERM: signal.signal(signal.SIGTERM, stop)}
     try:
         yield
     except KeyboardInterrupt:
+        if ctx is not None:
+            saved = {**handlers, signal.SIGINT: signal.signal(signal.SIGINT, signal.SIG_IGN)}
+            ctx.find_root().call_on_close(lambda: [signal.signal(s, h) for s, h in saved.items()])
+            handlers = {signal.SIGTERM: signal.SIG_IGN}
         signum = received[-1] if received else signal.SIGINT
         typer.echo(f"interrupted ({signal.Signals(signum).name}): {consequence}", err=True)
         raise typer.Exit(128 + signum) from None
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGTERM, handlers[signal.SIGTERM])
 
 
 def results_path(out: Path) -> Path:
@@ -381,7 +387,7 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
     columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("t = {task.fields[t]:.4f} s"),
                TextColumn("{task.fields[rate]:,.0f} steps/s"), TimeRemainingColumn()]
     start = time.perf_counter()
-    with interruptible(f"nothing written, {out} {'unchanged' if out.exists() else 'not created'}"):
+    with interruptible(f"nothing written, {out} {'unchanged' if out.exists() else 'not created'}", ctx):
         with Progress(*columns, transient=True, disable=VERBOSITY["level"] == 0) as bar:
             task = bar.add_task(f"{case.simulation.solver} solver", total=None, t=0.0, rate=0.0)
 
