@@ -142,13 +142,16 @@ def test_the_workers_of_a_sweep_killed_without_its_clean_up_exit(tmp_path):
 
 def test_a_sweep_stopped_by_sigterm_says_where_its_finished_runs_are_in_one_line(tmp_path):
     """SIGTERM (a job manager's stop) ends a sweep as Ctrl-C does: one line naming the table of the finished runs and how
-    to resume, exit status 143, no traceback (it had ended silently with -15, its workers left behind)."""
+    to resume, exit status 143, no traceback (it had ended silently with -15, its workers left behind), and within
+    seconds on worker processes too, which SIGTERM does not reach (it had waited for their runs)."""
     import signal
 
-    sweeper = subprocess.Popen([sys.executable, "-m", "railvib", "sweep", "--example", "ofat", "--out", str(tmp_path / "o"), "--workers", "0"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6.0)  # into its first runs
-    sweeper.send_signal(signal.SIGTERM)
-    _, err = sweeper.communicate(timeout=120)
-    assert sweeper.returncode == 143 and err.count("\n") == 1
-    assert err.startswith(f"interrupted (SIGTERM): the finished runs are in {tmp_path / 'o' / 'runs.csv'}; run the same command again")
+    for workers in ("0", "2"):  # in this process; on two workers, which SIGTERM does not reach: their runs are not awaited
+        sweeper = subprocess.Popen([sys.executable, "-m", "railvib", "sweep", "--example", "ofat", "--out", str(tmp_path / workers),
+                                    "--workers", workers], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(6.0)  # into its first runs
+        sweeper.send_signal(signal.SIGTERM)
+        stopped = time.monotonic()
+        _, err = sweeper.communicate(timeout=120)
+        assert sweeper.returncode == 143 and err.count("\n") == 1 and time.monotonic() - stopped < 2.0, (workers, err)
+        assert err.startswith(f"interrupted (SIGTERM): the finished runs are in {tmp_path / workers / 'runs.csv'}; run the same command")

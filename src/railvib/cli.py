@@ -7,6 +7,7 @@ stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import gc
 import signal
 import sys
@@ -98,7 +99,8 @@ def interruptible(consequence: str, ctx: typer.Context | None = None) -> Iterato
     try:
         yield
     except KeyboardInterrupt:
-        if ctx is not None:
+        if ctx is not None:  # SIGTERM first: a second one now would raise out of this block
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
             saved = {**handlers, signal.SIGINT: signal.signal(signal.SIGINT, signal.SIG_IGN)}
             ctx.find_root().call_on_close(lambda: [signal.signal(s, h) for s, h in saved.items()])
             handlers = {signal.SIGTERM: signal.SIG_IGN}
@@ -372,8 +374,9 @@ def _run_and_write(case: Case, source: str | None, out: Path, strict: bool, spoo
 
     before, spooled = _before_run(case, strict, spool, out.parent)
     for left in resultfile.leftovers(out):
-        typer.echo(f"warning: {left}: left by a run that was killed (its process {left.name[len(out.name) + 2:].split('-')[0]} is gone), "
-                   f"{left.stat().st_size / 1e6:.3g} MB; remove it", err=True)
+        with contextlib.suppress(OSError):  # gone since it was found
+            typer.echo(f"warning: {left}: left by a run that was killed (its process {left.name[len(out.name) + 2:].split('-')[0]} is gone), "
+                       f"{left.stat().st_size / 1e6:.3g} MB; remove it", err=True)
     windowed = window.chosen(case) != "off" and window.runs(case, vehicle_model.build(case))
     if case.simulation.window is None and windowed:
         say(f"window: 'auto', the default on a line of more than {window.LONG_LINE} sleepers ({case.sleeper.count}): only the track "
@@ -555,32 +558,33 @@ def sweep_command(
         fail("give a sweep file or --example NAME (one of them)")
     if workers is not None and scheduler is not None:
         fail("--workers and --scheduler exclude each other: the cluster decides its workers")
-    try:
-        s = sw.load_sweep(sw.example_path(example_name) if example_name else sweep_file)
-        if "simulation" not in s.base:
-            fail("base: the case has no [simulation] section; a sweep runs it in time")
-        columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[done]} finished, {task.fields[failed]} failed, "
-                   "{task.fields[left]} remaining"), TimeElapsedColumn(), TimeRemainingColumn()]
-        start = time.perf_counter()
-        resume = f"the finished runs are in {out / TABLE}; run the same command again to resume"
-        with interruptible(resume), Progress(*columns, transient=True, disable=VERBOSITY["level"] == 0) as bar:
-            task = bar.add_task(f"{s.spec.method} sweep", total=None, done=0, failed=0, left="?")
+    resume = f"the finished runs are in {out / TABLE}; run the same command again to resume"
+    with interruptible(resume):  # the runs, then the result and its figures (seconds for Sobol')
+        try:
+            s = sw.load_sweep(sw.example_path(example_name) if example_name else sweep_file)
+            if "simulation" not in s.base:
+                fail("base: the case has no [simulation] section; a sweep runs it in time")
+            columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[done]} finished, {task.fields[failed]} failed, "
+                       "{task.fields[left]} remaining"), TimeElapsedColumn(), TimeRemainingColumn()]
+            start = time.perf_counter()
+            with Progress(*columns, transient=True, disable=VERBOSITY["level"] == 0) as bar:
+                task = bar.add_task(f"{s.spec.method} sweep", total=None, done=0, failed=0, left="?")
 
-            def progress(done: int, failed: int, total: int) -> None:
-                bar.update(task, completed=done + failed, total=total, done=done, failed=failed, left=total - done - failed)
+                def progress(done: int, failed: int, total: int) -> None:
+                    bar.update(task, completed=done + failed, total=total, done=done, failed=failed, left=total - done - failed)
 
-            summary = execution.run(s, out, workers=workers, scheduler=scheduler, progress=progress, retry_failed=retry_failed)
-        errors = sweep_result.failed_errors(s, out) if summary.total and not summary.finished else []
-        if not errors:
-            res = sweep_result.result(s, out)
-            written = [sweep_result.write_result(s, res, out), *sweep_result.figures(s, res, out)]
-    except ConfigError as exc:
-        fail(str(exc))
-    except typer.Exit:  # a RuntimeError too: an interrupt's or fail()'s exit, its line already printed
-        raise
-    except RuntimeError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(1) from None
+                summary = execution.run(s, out, workers=workers, scheduler=scheduler, progress=progress, retry_failed=retry_failed)
+            errors = sweep_result.failed_errors(s, out) if summary.total and not summary.finished else []
+            if not errors:
+                res = sweep_result.result(s, out)
+                written = [sweep_result.write_result(s, res, out), *sweep_result.figures(s, res, out)]
+        except ConfigError as exc:
+            fail(str(exc))
+        except typer.Exit:  # a RuntimeError too: fail()'s exit, its line already printed
+            raise
+        except RuntimeError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(1) from None
     if errors:
         typer.echo(f"error: all {summary.total} runs failed, no result written; the first: {errors[0]} (every error is in {summary.table})", err=True)
         raise typer.Exit(1)

@@ -156,6 +156,10 @@ def _pool(tasks: list[tuple], workers: int | None) -> Iterator[tuple[int, Outcom
             except Exception as exc:  # BrokenProcessPool: a worker died (killed, out of memory)
                 raise RuntimeError(f"a worker process died ({_one_line(exc)}); the finished runs are saved: run the same command again to resume") from None
             yield futures[future], outcome
+    except BaseException:  # interrupted (SIGTERM reaches this process alone, not its workers): their runs are not awaited
+        for worker in list((getattr(pool, "_processes", None) or {}).values()):
+            worker.terminate()
+        raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
 

@@ -88,7 +88,7 @@ def leftovers(path: str | Path) -> list[Path]:
     found = []
     for candidate in sorted(path.parent.glob(f".{glob.escape(path.name)}.*-*.*")):
         pid, _, rest = candidate.name[len(path.name) + 2:].partition("-")
-        if not (pid.isdigit() and rest.endswith((".tmp", ".spool"))):
+        if not (pid.isascii() and pid.isdecimal() and rest.endswith((".tmp", ".spool"))):
             continue
         try:
             os.kill(int(pid), 0)
