@@ -24,9 +24,13 @@ def _where(frame, column: str) -> str:
     return f"in {frame.segment_start_m.iloc[k]:g}-{frame.segment_end_m.iloc[k]:g} m"
 
 
-_PRINTED = (("contact_force_max_settled_n", "contact force", 1e-3, "kN"), ("sleeper_deflection_max_m", "sleeper deflection", 1e3, "mm"),
-            ("sleeper_acceleration_max_m_s2", "sleeper acceleration", 1.0, "m/s^2"), ("ground_force_max_n", "force into the ground", 1e-3, "kN"))
-"""The largest values the command prints: (column, what, factor to the printed unit, printed unit)."""
+_PRINTED = (("contact_force_max_settled_n", "contact force", 1e-3, "kN", False),
+            ("sleeper_deflection_max_m", "sleeper deflection", 1e3, "mm", True),
+            ("sleeper_acceleration_max_m_s2", "sleeper acceleration", 1.0, "m/s^2", True),
+            ("ground_force_max_n", "force into the ground", 1e-3, "kN", True))
+"""The largest values the command prints: (column, what, factor to the printed unit, printed unit, whether looked for in
+the settled segments alone: the sleepers' passage maxima hold the start's transient, the settled contact force is past
+it in time)."""
 
 
 @app.command("route")
@@ -60,8 +64,8 @@ def route_command(
     if settled.empty:
         typer.echo("  no segment that a wheel entered is past the start-up transient, so no largest sleeper values: run the train "
                    "beyond where it stood at the start")
-    for column, label, scale, unit in _PRINTED:
-        rows = frame if column == "contact_force_max_settled_n" else settled  # the force's transient is over in time
+    for column, label, scale, unit, in_settled in _PRINTED:
+        rows = settled if in_settled else frame
         if column in rows and (where := _where(rows, column)):
             typer.echo(f"  largest {label:22s} {np.nanmax(rows[column]) * scale:10.4g} {unit:5s} {where}")
     typer.echo(f"wrote {out}")
